@@ -1,0 +1,136 @@
+//! Stage 3 — which primitive does a ray hit first? Accelerators answer that without
+//! testing every primitive, as the lecture's "speed improvement" slides ask.
+//!
+//! An accelerator knows nothing of what it stores: it is built from one bounding box per
+//! item and calls back into the scene to test an item against the ray (the leaf callback
+//! of tray_rust). The closed set of accelerators is the [`Accel`] enum, matched once per
+//! ray; traversal inside is monomorphised over the callback.
+//!
+//! Every accelerator is checked against [`BruteForce`], the reference (see `tests/`).
+
+mod brute_force;
+mod bvh;
+
+pub use brute_force::BruteForce;
+pub use bvh::Bvh;
+
+use crate::math::{Aabb, Ray};
+use std::fmt;
+use std::str::FromStr;
+
+/// Counters one ray query adds to; summed per tile, never shared between threads.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TraversalStats {
+    /// Nodes or cells visited (bounding-volume tests).
+    pub nodes: u64,
+    /// Primitive intersection tests (leaf callbacks).
+    pub primitive_tests: u64,
+}
+
+impl std::ops::AddAssign for TraversalStats {
+    fn add_assign(&mut self, o: Self) {
+        self.nodes += o.nodes;
+        self.primitive_tests += o.primitive_tests;
+    }
+}
+
+/// Which accelerator to build: the `--accel` flag and `[render] accel` key.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum AccelKind {
+    /// Every ray against every primitive: the lecture's starting point and the reference.
+    None,
+    /// Surface-area-heuristic bounding volume hierarchy.
+    #[default]
+    Bvh,
+}
+
+impl AccelKind {
+    pub const ALL: [AccelKind; 2] = [AccelKind::None, AccelKind::Bvh];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            AccelKind::None => "none",
+            AccelKind::Bvh => "bvh",
+        }
+    }
+}
+
+impl fmt::Display for AccelKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for AccelKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        AccelKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = AccelKind::ALL.iter().map(|k| k.name()).collect();
+                format!(
+                    "unknown accelerator `{s}` (expected one of: {})",
+                    names.join(", ")
+                )
+            })
+    }
+}
+
+/// A built accelerator over items `0..bounds.len()`.
+#[derive(Clone, Debug)]
+pub enum Accel {
+    BruteForce(BruteForce),
+    Bvh(Bvh),
+}
+
+impl Accel {
+    /// The one factory: builds the structure `kind` names over the items' bounds.
+    pub fn build(kind: AccelKind, bounds: &[Aabb]) -> Accel {
+        match kind {
+            AccelKind::None => Accel::BruteForce(BruteForce::build(bounds)),
+            AccelKind::Bvh => Accel::Bvh(Bvh::build(bounds)),
+        }
+    }
+
+    pub fn kind(&self) -> AccelKind {
+        match self {
+            Accel::BruteForce(_) => AccelKind::None,
+            Accel::Bvh(_) => AccelKind::Bvh,
+        }
+    }
+
+    /// Closest hit. `test(item, t_max)` intersects one item and returns its hit parameter
+    /// if it is below `t_max`; the caller's closure keeps whatever else it needs. The
+    /// accelerator narrows `t_max` to each hit it is told of.
+    #[inline]
+    pub fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> f32
+    where
+        F: FnMut(u32, f32) -> Option<f32>,
+    {
+        match self {
+            Accel::BruteForce(a) => a.closest(ray, t_max, stats, test),
+            Accel::Bvh(a) => a.closest(ray, t_max, stats, test),
+        }
+    }
+
+    /// Any hit: stops at the first item for which `test(item, t_max)` is true.
+    #[inline]
+    pub fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
+    where
+        F: FnMut(u32, f32) -> bool,
+    {
+        match self {
+            Accel::BruteForce(a) => a.any(ray, t_max, stats, test),
+            Accel::Bvh(a) => a.any(ray, t_max, stats, test),
+        }
+    }
+
+    /// Bytes of memory the structure itself holds (not the primitives).
+    pub fn memory_bytes(&self) -> usize {
+        match self {
+            Accel::BruteForce(a) => a.memory_bytes(),
+            Accel::Bvh(a) => a.memory_bytes(),
+        }
+    }
+}

@@ -1,0 +1,55 @@
+//! Raw command-line flags (clap), before they are checked against a scene.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+use whitted::accel::AccelKind;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "whitted",
+    version,
+    about = "A Whitted ray tracer: reflection, refraction, shadows."
+)]
+#[command(after_help = "With no command, renders the built-in default scene to render.png.")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene file (or the built-in scene) to an image.
+    Render(RenderArgs),
+    /// Check a scene file without rendering it.
+    Validate {
+        /// The scene file (TOML).
+        scene: PathBuf,
+    },
+}
+
+#[derive(Args, Debug, Default)]
+pub struct RenderArgs {
+    /// The scene file (TOML); the built-in default scene if omitted.
+    pub scene: Option<PathBuf>,
+    /// Output image: .png, .ppm (8-bit sRGB) or .exr, .pfm (32-bit float, linear).
+    #[arg(short, long, default_value = "render.png")]
+    pub output: PathBuf,
+    /// Image width in pixels (overrides the scene).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]
+    pub width: Option<u32>,
+    /// Image height in pixels (overrides the scene).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1 << 20))]
+    pub height: Option<u32>,
+    /// Samples per pixel (overrides the scene).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1 << 16))]
+    pub samples: Option<u32>,
+    /// Deepest secondary ray; the primary ray is depth 0 (overrides the scene).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1000))]
+    pub max_depth: Option<u32>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub threads: Option<u32>,
+    /// Acceleration structure.
+    #[arg(long)]
+    pub accel: Option<AccelKind>,
+}

@@ -1,0 +1,189 @@
+//! The `whitted` command: a thin layer over the library. Flags are checked, the scene is
+//! loaded and built, rendered with a progress bar, and written atomically.
+
+mod cli;
+
+use anyhow::Context;
+use clap::Parser;
+use cli::{Cli, Command, RenderArgs};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use whitted::io::{ImageFormat, load_scene_file, parse_scene, write_image};
+use whitted::render::{RenderOptions, RenderOutput, render};
+use whitted::scene::{Scene, SceneDesc, default_scene_toml};
+
+/// Exit status for bad input (scene file, flags), as clap uses for bad flags.
+const EXIT_INPUT: u8 = 2;
+const EXIT_INTERRUPTED: u8 = 130;
+
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// A failure with the exit status it deserves.
+struct Failure {
+    code: u8,
+    error: anyhow::Error,
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure {
+            code: 1,
+            error: e.into(),
+        }
+    }
+}
+
+fn input_error(error: impl Into<anyhow::Error>) -> Failure {
+    Failure {
+        code: EXIT_INPUT,
+        error: error.into(),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => run_render(RenderArgs {
+            output: "render.png".into(),
+            ..RenderArgs::default()
+        }),
+        Some(Command::Render(args)) => run_render(args),
+        Some(Command::Validate { scene }) => run_validate(&scene),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(f) => {
+            // Scene errors carry their own multi-line, located rendering.
+            eprint!("error: {}", format_error(&f.error));
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn format_error(e: &anyhow::Error) -> String {
+    let mut s = format!("{e}");
+    for cause in e.chain().skip(1) {
+        s.push_str(&format!("\n  caused by: {cause}"));
+    }
+    if !s.ends_with('\n') {
+        s.push('\n');
+    }
+    s
+}
+
+fn load(path: Option<&Path>) -> Result<SceneDesc, Failure> {
+    match path {
+        Some(p) => load_scene_file(p).map_err(input_error),
+        None => {
+            parse_scene(default_scene_toml(), Path::new("<built-in scene>")).map_err(input_error)
+        }
+    }
+}
+
+fn run_validate(path: &Path) -> Result<u8, Failure> {
+    let desc = load(Some(path))?;
+    let scene =
+        Scene::build(desc).map_err(|e| input_error(anyhow::anyhow!("{}: {e}", path.display())))?;
+    println!(
+        "{}: ok ({} objects, {} lights, {} materials, {}x{}, {} samples, depth {})",
+        path.display(),
+        scene.object_names.len(),
+        scene.lights.len(),
+        scene.materials.len(),
+        scene.settings.width,
+        scene.settings.height,
+        scene.settings.samples,
+        scene.settings.max_depth,
+    );
+    Ok(0)
+}
+
+fn run_render(args: RenderArgs) -> Result<u8, Failure> {
+    // Check the output name before spending time on the render.
+    ImageFormat::from_path(&args.output).map_err(input_error)?;
+    let mut desc = load(args.scene.as_deref())?;
+    let r = &mut desc.render;
+    r.width = args.width.unwrap_or(r.width);
+    r.height = args.height.unwrap_or(r.height);
+    r.samples = args.samples.unwrap_or(r.samples);
+    r.max_depth = args.max_depth.unwrap_or(r.max_depth);
+    r.accel = args.accel.unwrap_or(r.accel);
+    let scene_name = args
+        .scene
+        .as_ref()
+        .map_or("<built-in scene>".into(), |p| p.display().to_string());
+    let scene =
+        Scene::build(desc).map_err(|e| input_error(anyhow::anyhow!("{scene_name}: {e}")))?;
+
+    let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
+    let bar = progress_bar();
+    let progress = |done: usize, total: usize| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+        }
+    };
+    let options = RenderOptions {
+        threads: args.threads.map(|t| t as usize),
+        progress: Some(&progress),
+        cancel: Some(&CANCEL),
+    };
+    let out = render(&scene, &options);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    eprintln!("{}", summary(&scene, &out));
+    write_image(&args.output, &out.image)
+        .with_context(|| "the render was not saved".to_string())?;
+    if out.complete {
+        eprintln!("wrote {}", args.output.display());
+        Ok(0)
+    } else {
+        eprintln!(
+            "interrupted: wrote the part rendered so far to {}",
+            args.output.display()
+        );
+        Ok(EXIT_INTERRUPTED)
+    }
+}
+
+fn progress_bar() -> Option<ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = ProgressBar::new(1);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} rendering [{bar:40}] {percent:>3}% {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    Some(bar)
+}
+
+fn summary(scene: &Scene, out: &RenderOutput) -> String {
+    let s = &out.stats;
+    let secs = out.elapsed.as_secs_f64();
+    let m = |n: u64| format!("{:.2}M", n as f64 / 1e6);
+    format!(
+        "rendered {}x{} at {} spp, depth {}, accel {} in {:.3} s\n  rays: {} primary, {} shadow, {} reflected, {} refracted ({} total)\n  intersection tests: {} primitive, {} node; {:.2} Mrays/s",
+        scene.settings.width,
+        scene.settings.height,
+        scene.settings.samples,
+        scene.settings.max_depth,
+        scene.settings.accel,
+        secs,
+        m(s.primary),
+        m(s.shadow),
+        m(s.reflected),
+        m(s.refracted),
+        m(s.total_rays()),
+        m(s.traversal.primitive_tests),
+        m(s.traversal.nodes),
+        s.total_rays() as f64 / secs.max(1e-9) / 1e6,
+    )
+}

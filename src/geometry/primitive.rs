@@ -1,0 +1,79 @@
+//! A primitive is a shape placed in the world: shape, optional transform, material and the
+//! object it belongs to (a mesh's triangles share one object, so refraction's index stack
+//! sees a closed mesh as one medium).
+
+use super::{Shape, ShapeHit};
+use crate::math::{Aabb, Ray, Transform, Vec3};
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Primitive {
+    pub shape: Shape,
+    /// `None` for shapes given directly in world space (the common, faster case).
+    pub transform: Option<Box<Transform>>,
+    /// Index into the scene's material table.
+    pub material: u32,
+    /// Index of the scene object this primitive belongs to.
+    pub object: u32,
+}
+
+/// Surface data at the closest hit, in world space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceInteraction {
+    pub t: f32,
+    pub point: Vec3,
+    /// Unit geometric normal pointing out of the solid (not yet turned towards the ray).
+    pub normal: Vec3,
+    /// Unit shading normal, on the same side as `normal`.
+    pub shading_normal: Vec3,
+    /// Object-space point at which patterns are evaluated.
+    pub pattern_point: Vec3,
+    pub primitive: u32,
+}
+
+impl Primitive {
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<ShapeHit> {
+        match &self.transform {
+            None => self.shape.intersect(ray, t_max),
+            Some(tf) => self.shape.intersect(&tf.ray_to_object(ray), t_max),
+        }
+    }
+
+    /// Full surface data for a hit this primitive returned for `ray`.
+    pub fn interaction(&self, ray: &Ray, hit: &ShapeHit, index: u32) -> SurfaceInteraction {
+        match &self.transform {
+            None => {
+                let s = self.shape.surface(ray, hit);
+                SurfaceInteraction {
+                    t: hit.t,
+                    point: s.point,
+                    normal: s.normal,
+                    shading_normal: s.shading_normal,
+                    pattern_point: s.pattern_point,
+                    primitive: index,
+                }
+            }
+            Some(tf) => {
+                let local = tf.ray_to_object(ray);
+                let s = self.shape.surface(&local, hit);
+                SurfaceInteraction {
+                    t: hit.t,
+                    point: tf.point_to_world(s.point),
+                    normal: tf.normal_to_world(s.normal),
+                    shading_normal: tf.normal_to_world(s.shading_normal),
+                    pattern_point: s.pattern_point,
+                    primitive: index,
+                }
+            }
+        }
+    }
+
+    /// World-space bounds, or `None` for unbounded shapes.
+    pub fn bounds(&self) -> Option<Aabb> {
+        let b = self.shape.bounds()?;
+        Some(match &self.transform {
+            None => b,
+            Some(tf) => b.transformed(&tf.world_from_object),
+        })
+    }
+}

@@ -1,0 +1,105 @@
+//! `[materials.NAME]` tables and inline `material = { ... }` tables.
+
+use super::reader::{Result, Table, Value, array, color};
+use crate::shading::{Material, Pattern, PatternKind};
+use toml::de::DeValue;
+
+/// Named materials in file order; `materials[i]` is called `names[i]`.
+pub struct Named {
+    pub names: Vec<String>,
+    pub materials: Vec<Material>,
+}
+
+impl Named {
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+}
+
+pub fn read_named(root: &Table) -> Result<Named> {
+    let mut named = Named {
+        names: Vec::new(),
+        materials: Vec::new(),
+    };
+    let Some(v) = root.get("materials") else {
+        return Ok(named);
+    };
+    let DeValue::Table(table) = v.get_ref() else {
+        return Err(root.error(
+            v.span(),
+            "`materials` must be a table of named materials ([materials.NAME])",
+        ));
+    };
+    for (key, value) in table.iter() {
+        let name = key.get_ref().to_string();
+        let t = Table::new(root.src, value, format!("[materials.{name}]"))?;
+        named.materials.push(read_material(&t)?);
+        named.names.push(name);
+    }
+    Ok(named)
+}
+
+/// Reads a material table (named or inline) and checks its keys.
+pub fn read_material(t: &Table) -> Result<Material> {
+    let d = Material::default();
+    let unit = |x: f32| (0.0..=1.0).contains(&x);
+    let non_neg = |x: f32| x >= 0.0;
+    let pattern = match (t.get("color"), t.get("pattern")) {
+        (Some(c), Some(p)) => {
+            let _ = c;
+            return Err(t.error(
+                p.span(),
+                format!("{} has both `color` and `pattern`: give one", t.what),
+            ));
+        }
+        (Some(c), None) => Pattern::solid(color(t.src, c, "color")?),
+        (None, Some(p)) => read_pattern(&Table::new(t.src, p, format!("pattern of {}", t.what))?)?,
+        (None, None) => d.pattern.clone(),
+    };
+    let m = Material {
+        pattern,
+        ambient: t.number_where("ambient", Some(d.ambient), non_neg, "must be >= 0")?,
+        diffuse: t.number_where("diffuse", Some(d.diffuse), non_neg, "must be >= 0")?,
+        specular: t.number_where("specular", Some(d.specular), non_neg, "must be >= 0")?,
+        shininess: t.number_where("shininess", Some(d.shininess), non_neg, "must be >= 0")?,
+        reflection: t.number_where(
+            "reflection",
+            Some(d.reflection),
+            unit,
+            "must be between 0 and 1",
+        )?,
+        transmission: t.number_where(
+            "transmission",
+            Some(d.transmission),
+            unit,
+            "must be between 0 and 1",
+        )?,
+        ior: t.number_where("ior", Some(d.ior), |x| x > 0.0, "must be > 0")?,
+    };
+    t.finish()?;
+    Ok(m)
+}
+
+fn read_pattern(t: &Table) -> Result<Pattern> {
+    let kind = t
+        .choice("type", &PatternKind::NAMES, PatternKind::from_name)?
+        .ok_or_else(|| t.missing("type", "one of checker, stripes, gradient, rings"))?;
+    let colors_value: &Value = t.required("colors", "two colours, [[r, g, b], [r, g, b]]")?;
+    let items = array(t.src, colors_value, "colors", "two colours")?;
+    if items.len() != 2 {
+        return Err(t.error(
+            colors_value.span(),
+            format!(
+                "`colors` must hold exactly 2 colours, found {}",
+                items.len()
+            ),
+        ));
+    }
+    let colors = [
+        color(t.src, &items[0], "colors")?,
+        color(t.src, &items[1], "colors")?,
+    ];
+    let size = t.number_where("size", Some(1.0), |s| s > 0.0, "must be > 0")?;
+    t.finish()?;
+    Ok(Pattern::new(kind, colors, size))
+}

@@ -1,0 +1,29 @@
+//! A ray `r(t) = origin + t·dir`, the lecture's parametric form.
+
+use super::Vec3;
+
+/// A ray. `dir` is unit length for rays made by the camera and the integrator; rays moved
+/// into an object's space keep their (possibly scaled) direction so that `t` is unchanged.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub dir: Vec3,
+    /// Time within the shutter interval (0 for a still camera).
+    pub time: f32,
+}
+
+impl Ray {
+    pub fn new(origin: Vec3, dir: Vec3) -> Self {
+        Self {
+            origin,
+            dir,
+            time: 0.0,
+        }
+    }
+
+    /// The point at parameter `t`.
+    #[inline]
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + self.dir * t
+    }
+}

@@ -1,0 +1,86 @@
+//! Plain scene data: what the scene-file reader (and any future loader) emits, and what a
+//! library user fills in by hand.
+
+use crate::accel::AccelKind;
+use crate::camera::CameraDesc;
+use crate::geometry::Shape;
+use crate::math::{Color, Transform};
+use crate::shading::{Light, Material};
+
+/// The `[render]` table.
+///
+/// | key | type | default | meaning |
+/// |---|---|---|---|
+/// | `width`, `height` | integer ≥ 1 | 640, 480 | image size in pixels |
+/// | `samples` | integer ≥ 1 | 1 | samples per pixel (1: the pixel centre; more: stratified) |
+/// | `max_depth` | integer ≥ 0 | 5 | deepest secondary ray (the primary ray is depth 0) |
+/// | `background` | [r, g, b] | [0, 0, 0] | colour of rays that hit nothing |
+/// | `ambient` | [r, g, b] | [1, 1, 1] | ambient light `I_a` |
+/// | `accel` | string | `bvh` | accelerator (see `--accel`) |
+/// | `seed` | integer ≥ 0 | 0 | seed of the per-pixel sample streams |
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub samples: u32,
+    pub max_depth: u32,
+    pub background: Color,
+    pub ambient: Color,
+    pub accel: AccelKind,
+    pub seed: u64,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 480,
+            samples: 1,
+            max_depth: 5,
+            background: Color::ZERO,
+            ambient: Color::ONE,
+            accel: AccelKind::default(),
+            seed: 0,
+        }
+    }
+}
+
+/// One `[[objects]]` entry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectDesc {
+    pub name: Option<String>,
+    /// The shape in its own space.
+    pub shape: Shape,
+    /// `world_from_object`; `None` for the identity.
+    pub transform: Option<Transform>,
+    /// Index into [`SceneDesc::materials`].
+    pub material: usize,
+}
+
+/// A whole scene as plain data.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct SceneDesc {
+    pub render: RenderSettings,
+    pub camera: CameraDesc,
+    pub materials: Vec<Material>,
+    pub lights: Vec<Light>,
+    pub objects: Vec<ObjectDesc>,
+}
+
+impl SceneDesc {
+    /// Adds a material and returns its index.
+    pub fn add_material(&mut self, m: Material) -> usize {
+        self.materials.push(m);
+        self.materials.len() - 1
+    }
+
+    /// Adds an untransformed object.
+    pub fn add_object(&mut self, shape: impl Into<Shape>, material: usize) {
+        self.objects.push(ObjectDesc {
+            name: None,
+            shape: shape.into(),
+            transform: None,
+            material,
+        });
+    }
+}

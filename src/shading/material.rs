@@ -1,0 +1,59 @@
+//! The Whitted material: Phong coefficients plus the lecture's `k_s` (`reflection`) and
+//! `k_t` (`transmission`).
+//!
+//! | key | type | default | meaning |
+//! |---|---|---|---|
+//! | `color` | [r, g, b] | [1, 1, 1] | surface colour O (linear RGB) |
+//! | `pattern` | table | none | a [`Pattern`] instead of `color` |
+//! | `ambient` | number ≥ 0 | 0.1 | ambient coefficient |
+//! | `diffuse` | number ≥ 0 | 0.9 | diffuse coefficient |
+//! | `specular` | number ≥ 0 | 0.9 | specular (highlight) coefficient |
+//! | `shininess` | number ≥ 0 | 200 | Phong exponent |
+//! | `reflection` | number in [0, 1] | 0 | `k_s`: weight of the reflected ray |
+//! | `transmission` | number in [0, 1] | 0 | `k_t`: weight of the refracted ray |
+//! | `ior` | number > 0 | 1.0 | index of refraction |
+
+use super::Pattern;
+use crate::math::Color;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    pub pattern: Pattern,
+    pub ambient: f32,
+    pub diffuse: f32,
+    pub specular: f32,
+    pub shininess: f32,
+    pub reflection: f32,
+    pub transmission: f32,
+    pub ior: f32,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self {
+            pattern: Pattern::solid(Color::ONE),
+            ambient: 0.1,
+            diffuse: 0.9,
+            specular: 0.9,
+            shininess: 200.0,
+            reflection: 0.0,
+            transmission: 0.0,
+            ior: 1.0,
+        }
+    }
+}
+
+impl Material {
+    /// A plain material of one colour with the default coefficients.
+    pub fn colored(color: Color) -> Self {
+        Self {
+            pattern: Pattern::solid(color),
+            ..Self::default()
+        }
+    }
+
+    /// Transparent objects enter the index-of-refraction stack.
+    pub fn is_transparent(&self) -> bool {
+        self.transmission > 0.0
+    }
+}

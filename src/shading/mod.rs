@@ -1,0 +1,13 @@
+//! Stage 5 — what colour a hit point sends back: materials and their patterns, lights,
+//! the Phong model, and the optics of mirrors and glass.
+
+mod light;
+mod material;
+pub mod optics;
+mod pattern;
+mod phong;
+
+pub use light::{Falloff, Light, LightSample, PointLight};
+pub use material::Material;
+pub use pattern::{Pattern, PatternKind};
+pub use phong::{PhongTerms, phong_light};
