@@ -67,6 +67,9 @@ impl Bvh {
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
+        if self.items.is_empty() {
+            return t_max; // the root is an empty leaf only then; count 0 would read as inner
+        }
         let inv = ray.dir.recip();
         let mut stack = [0u32; STACK];
         let mut sp = 0usize;
@@ -129,6 +132,9 @@ impl Bvh {
     where
         F: FnMut(u32, f32) -> bool,
     {
+        if self.items.is_empty() {
+            return false;
+        }
         let inv = ray.dir.recip();
         let mut stack = [0u32; STACK];
         let mut sp = 1usize;

@@ -88,6 +88,17 @@ impl<'a, 's> Table<'a, 's> {
 
     /// The error for a required key that is absent, placed at the table.
     pub fn missing(&self, key: &str, expected: &str) -> SceneFileError {
+        // A misspelt key is the likeliest reason: point at it.
+        for (k, _) in self.table.iter() {
+            let name = k.get_ref().as_ref();
+            if suggest(name, [key]).is_some() {
+                return self
+                    .error(k.span(), format!("unknown key `{name}` in {}", self.what))
+                    .with_help(format!(
+                        "did you mean `{key}`? ({key} is required: {expected})"
+                    ));
+            }
+        }
         self.error(
             self.header_span(),
             format!(
