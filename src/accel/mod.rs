@@ -10,9 +10,17 @@
 
 mod brute_force;
 mod bvh;
+mod grid;
+mod octree;
+mod sphere_tree;
+mod spheres;
 
 pub use brute_force::BruteForce;
 pub use bvh::Bvh;
+pub use grid::Grid;
+pub use octree::Octree;
+pub use sphere_tree::SphereTree;
+pub use spheres::Spheres;
 
 use crate::math::{Aabb, Ray};
 use std::fmt;
@@ -39,17 +47,36 @@ impl std::ops::AddAssign for TraversalStats {
 pub enum AccelKind {
     /// Every ray against every primitive: the lecture's starting point and the reference.
     None,
+    /// A bounding sphere per primitive, tested before it.
+    Spheres,
+    /// A hierarchy of bounding spheres, parents tested before children.
+    SphereTree,
+    /// A uniform grid walked cell by cell (3D-DDA).
+    Grid,
+    /// An adaptive octree walked front to back.
+    Octree,
     /// Surface-area-heuristic bounding volume hierarchy.
     #[default]
     Bvh,
 }
 
 impl AccelKind {
-    pub const ALL: [AccelKind; 2] = [AccelKind::None, AccelKind::Bvh];
+    pub const ALL: [AccelKind; 6] = [
+        AccelKind::None,
+        AccelKind::Spheres,
+        AccelKind::SphereTree,
+        AccelKind::Grid,
+        AccelKind::Octree,
+        AccelKind::Bvh,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             AccelKind::None => "none",
+            AccelKind::Spheres => "spheres",
+            AccelKind::SphereTree => "sphere-tree",
+            AccelKind::Grid => "grid",
+            AccelKind::Octree => "octree",
             AccelKind::Bvh => "bvh",
         }
     }
@@ -81,6 +108,10 @@ impl FromStr for AccelKind {
 #[derive(Clone, Debug)]
 pub enum Accel {
     BruteForce(BruteForce),
+    Spheres(Spheres),
+    SphereTree(SphereTree),
+    Grid(Grid),
+    Octree(Octree),
     Bvh(Bvh),
 }
 
@@ -89,6 +120,10 @@ impl Accel {
     pub fn build(kind: AccelKind, bounds: &[Aabb]) -> Accel {
         match kind {
             AccelKind::None => Accel::BruteForce(BruteForce::build(bounds)),
+            AccelKind::Spheres => Accel::Spheres(Spheres::build(bounds)),
+            AccelKind::SphereTree => Accel::SphereTree(SphereTree::build(bounds)),
+            AccelKind::Grid => Accel::Grid(Grid::build(bounds)),
+            AccelKind::Octree => Accel::Octree(Octree::build(bounds)),
             AccelKind::Bvh => Accel::Bvh(Bvh::build(bounds)),
         }
     }
@@ -96,6 +131,10 @@ impl Accel {
     pub fn kind(&self) -> AccelKind {
         match self {
             Accel::BruteForce(_) => AccelKind::None,
+            Accel::Spheres(_) => AccelKind::Spheres,
+            Accel::SphereTree(_) => AccelKind::SphereTree,
+            Accel::Grid(_) => AccelKind::Grid,
+            Accel::Octree(_) => AccelKind::Octree,
             Accel::Bvh(_) => AccelKind::Bvh,
         }
     }
@@ -110,6 +149,10 @@ impl Accel {
     {
         match self {
             Accel::BruteForce(a) => a.closest(ray, t_max, stats, test),
+            Accel::Spheres(a) => a.closest(ray, t_max, stats, test),
+            Accel::SphereTree(a) => a.closest(ray, t_max, stats, test),
+            Accel::Grid(a) => a.closest(ray, t_max, stats, test),
+            Accel::Octree(a) => a.closest(ray, t_max, stats, test),
             Accel::Bvh(a) => a.closest(ray, t_max, stats, test),
         }
     }
@@ -122,6 +165,10 @@ impl Accel {
     {
         match self {
             Accel::BruteForce(a) => a.any(ray, t_max, stats, test),
+            Accel::Spheres(a) => a.any(ray, t_max, stats, test),
+            Accel::SphereTree(a) => a.any(ray, t_max, stats, test),
+            Accel::Grid(a) => a.any(ray, t_max, stats, test),
+            Accel::Octree(a) => a.any(ray, t_max, stats, test),
             Accel::Bvh(a) => a.any(ray, t_max, stats, test),
         }
     }
@@ -130,6 +177,10 @@ impl Accel {
     pub fn memory_bytes(&self) -> usize {
         match self {
             Accel::BruteForce(a) => a.memory_bytes(),
+            Accel::Spheres(a) => a.memory_bytes(),
+            Accel::SphereTree(a) => a.memory_bytes(),
+            Accel::Grid(a) => a.memory_bytes(),
+            Accel::Octree(a) => a.memory_bytes(),
             Accel::Bvh(a) => a.memory_bytes(),
         }
     }
