@@ -9,6 +9,7 @@ mod cone;
 mod cuboid;
 mod cylinder;
 mod disk;
+mod mesh;
 mod plane;
 mod primitive;
 mod sphere;
@@ -18,6 +19,7 @@ pub use cone::Cone;
 pub use cuboid::Cuboid;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
+pub use mesh::{Mesh, MeshAttributes, MeshError, MeshTriangle, Repairs, double_area};
 pub use plane::Plane;
 pub use primitive::{Primitive, SurfaceInteraction};
 pub use sphere::Sphere;
@@ -88,6 +90,8 @@ pub enum Shape {
     Cone(Cone),
     Disk(Disk),
     Triangle(Triangle),
+    /// One triangle of a shared [`Mesh`].
+    MeshTriangle(MeshTriangle),
 }
 
 impl Shape {
@@ -102,6 +106,7 @@ impl Shape {
             Shape::Cone(s) => s.intersect(ray, t_max),
             Shape::Disk(s) => s.intersect(ray, t_max),
             Shape::Triangle(s) => s.intersect(ray, t_max),
+            Shape::MeshTriangle(s) => s.intersect(ray, t_max),
         }
     }
 
@@ -115,6 +120,7 @@ impl Shape {
             Shape::Cone(s) => s.surface(ray, hit),
             Shape::Disk(s) => s.surface(ray, hit),
             Shape::Triangle(s) => s.surface(ray, hit),
+            Shape::MeshTriangle(s) => s.surface(ray, hit),
         }
     }
 
@@ -129,6 +135,7 @@ impl Shape {
             Shape::Cone(s) => Some(s.bounds()),
             Shape::Disk(s) => Some(s.bounds()),
             Shape::Triangle(s) => Some(s.bounds()),
+            Shape::MeshTriangle(s) => Some(s.bounds()),
         }
     }
 
@@ -142,6 +149,19 @@ impl Shape {
             Shape::Cone(_) => "cone",
             Shape::Disk(_) => "disk",
             Shape::Triangle(_) => "triangle",
+            Shape::MeshTriangle(_) => "mesh",
+        }
+    }
+
+    /// [`Shape::surface`] plus the uv, vertex colour and shadow-ray origin that meshes
+    /// carry (other shapes: uv 0, white, the hit point).
+    pub fn surface_full(&self, ray: &Ray, hit: &ShapeHit) -> (Surface, MeshAttributes) {
+        match self {
+            Shape::MeshTriangle(s) => s.surface_full(ray, hit),
+            other => {
+                let s = other.surface(ray, hit);
+                (s, MeshAttributes::plain(s.point))
+            }
         }
     }
 }

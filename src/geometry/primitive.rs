@@ -3,7 +3,8 @@
 //! sees a closed mesh as one medium).
 
 use super::{Shape, ShapeHit};
-use crate::math::{Aabb, Ray, Transform, Vec3};
+use crate::math::{Aabb, Color, Ray, Transform, Vec3};
+use glam::Vec2;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Primitive {
@@ -27,6 +28,13 @@ pub struct SurfaceInteraction {
     pub shading_normal: Vec3,
     /// Object-space point at which patterns are evaluated.
     pub pattern_point: Vec3,
+    /// Texture coordinates (meshes; 0 elsewhere).
+    pub uv: Vec2,
+    /// Interpolated vertex colour, multiplied into the surface colour (white elsewhere).
+    pub color: Color,
+    /// Where shadow rays start (before the offset along the normal): `point`, or on smooth
+    /// meshes the point lifted onto the smooth surface against the shadow terminator.
+    pub shadow_point: Vec3,
     pub primitive: u32,
 }
 
@@ -43,25 +51,31 @@ impl Primitive {
     pub fn interaction(&self, ray: &Ray, hit: &ShapeHit, index: u32) -> SurfaceInteraction {
         match &self.transform {
             None => {
-                let s = self.shape.surface(ray, hit);
+                let (s, a) = self.shape.surface_full(ray, hit);
                 SurfaceInteraction {
                     t: hit.t,
                     point: s.point,
                     normal: s.normal,
                     shading_normal: s.shading_normal,
                     pattern_point: s.pattern_point,
+                    uv: a.uv,
+                    color: a.color,
+                    shadow_point: a.shadow_point,
                     primitive: index,
                 }
             }
             Some(tf) => {
                 let local = tf.ray_to_object(ray);
-                let s = self.shape.surface(&local, hit);
+                let (s, a) = self.shape.surface_full(&local, hit);
                 SurfaceInteraction {
                     t: hit.t,
                     point: tf.point_to_world(s.point),
                     normal: tf.normal_to_world(s.normal),
                     shading_normal: tf.normal_to_world(s.shading_normal),
                     pattern_point: s.pattern_point,
+                    uv: a.uv,
+                    color: a.color,
+                    shadow_point: tf.point_to_world(a.shadow_point),
                     primitive: index,
                 }
             }

@@ -2,6 +2,7 @@
 //! and the image writers (atomic: a file is either complete or not written).
 
 pub mod image_out;
+pub mod mesh;
 pub mod scene_file;
 
 pub use image_out::{ImageFormat, WriteError, write_image};

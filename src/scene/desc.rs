@@ -3,9 +3,10 @@
 
 use crate::accel::AccelKind;
 use crate::camera::CameraDesc;
-use crate::geometry::Shape;
+use crate::geometry::{Mesh, Shape};
 use crate::math::{Color, Transform};
 use crate::shading::{Light, Material};
+use std::sync::Arc;
 
 /// The `[render]` table.
 ///
@@ -57,6 +58,23 @@ pub struct ObjectDesc {
     pub material: usize,
 }
 
+/// One triangle mesh placed in the scene (`type = "mesh"` or `"instance"`). Its triangles
+/// become primitives of one object (one medium for refraction), numbered after
+/// [`SceneDesc::objects`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshObjectDesc {
+    pub name: Option<String>,
+    pub mesh: Arc<Mesh>,
+    /// `world_from_object`; `None` for the identity.
+    pub transform: Option<Transform>,
+    /// Index into [`SceneDesc::materials`] used for every face; `None`: the mesh's own
+    /// materials (or the default material if it has none).
+    pub material: Option<usize>,
+    /// Keep the mesh shared and move rays into its space per test (an instance), instead
+    /// of baking the transform into a copy of the vertices.
+    pub shared: bool,
+}
+
 /// A whole scene as plain data.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct SceneDesc {
@@ -65,6 +83,9 @@ pub struct SceneDesc {
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
     pub objects: Vec<ObjectDesc>,
+    pub meshes: Vec<MeshObjectDesc>,
+    /// Repairs loaders made (skipped faces, missing textures), for the user to see.
+    pub warnings: Vec<String>,
 }
 
 impl SceneDesc {
@@ -81,6 +102,17 @@ impl SceneDesc {
             shape: shape.into(),
             transform: None,
             material,
+        });
+    }
+
+    /// Adds an untransformed mesh with its own materials (`None`) or one material.
+    pub fn add_mesh(&mut self, mesh: Arc<Mesh>, material: Option<usize>) {
+        self.meshes.push(MeshObjectDesc {
+            name: None,
+            mesh,
+            transform: None,
+            material,
+            shared: false,
         });
     }
 }

@@ -14,6 +14,7 @@
 //! | `ior` | number > 0 | 1.0 | index of refraction |
 
 use super::Pattern;
+use crate::geometry::SurfaceInteraction;
 use crate::math::Color;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -50,6 +51,15 @@ impl Material {
             pattern: Pattern::solid(color),
             ..Self::default()
         }
+    }
+
+    /// The surface colour O at a hit: the pattern (or image texture, by the hit's uv)
+    /// times the hit's vertex colour (white where a shape has none).
+    #[inline]
+    pub fn surface_color(&self, hit: &SurfaceInteraction) -> Color {
+        self.pattern
+            .color_at_uv(hit.pattern_point, hit.normal, hit.uv)
+            * hit.color
     }
 
     /// Transparent objects enter the index-of-refraction stack.

@@ -6,8 +6,10 @@ mod material;
 pub mod optics;
 mod pattern;
 mod phong;
+mod texture;
 
 pub use light::{Falloff, Light, LightSample, PointLight};
 pub use material::Material;
 pub use pattern::{Pattern, PatternKind};
 pub use phong::{PhongTerms, phong_light};
+pub use texture::{MAX_TEXELS, Texture, TextureError, srgb_to_linear};

@@ -10,8 +10,13 @@
 //! - `stripes`: `⌊x/s⌋` even → first colour.
 //! - `gradient`: linear blend along x from the first to the second colour, repeating every `s`.
 //! - `rings`: `⌊√(x² + z²)/s⌋` even → first colour (concentric about the y axis).
+//! - texture (from mesh files only, see [`Pattern::texture`]): an image looked up by the
+//!   hit's uv, multiplied by the first colour (MTL's `Kd`, glTF's `baseColorFactor`).
 
+use super::Texture;
 use crate::math::{Color, Vec3};
+use glam::Vec2;
+use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PatternKind {
@@ -20,6 +25,8 @@ pub enum PatternKind {
     Stripes,
     Gradient,
     Rings,
+    /// An image by uv; not a scene-file `type` (meshes bring their own).
+    Texture,
 }
 
 impl PatternKind {
@@ -41,6 +48,8 @@ pub struct Pattern {
     pub kind: PatternKind,
     pub colors: [Color; 2],
     pub size: f32,
+    /// The image of a [`PatternKind::Texture`] pattern; `None` for every other kind.
+    pub texture: Option<Arc<Texture>>,
 }
 
 impl Pattern {
@@ -49,13 +58,38 @@ impl Pattern {
             kind: PatternKind::Solid,
             colors: [c, c],
             size: 1.0,
+            texture: None,
+        }
+    }
+
+    /// An image texture tinted by `tint` (the texel times the tint).
+    pub fn texture(texture: Arc<Texture>, tint: Color) -> Self {
+        Self {
+            kind: PatternKind::Texture,
+            colors: [tint, tint],
+            size: 1.0,
+            texture: Some(texture),
         }
     }
 
     /// Precondition: `size > 0`.
     pub fn new(kind: PatternKind, colors: [Color; 2], size: f32) -> Self {
         debug_assert!(size > 0.0);
-        Self { kind, colors, size }
+        Self {
+            kind,
+            colors,
+            size,
+            texture: None,
+        }
+    }
+
+    /// [`Pattern::color_at`], plus the surface's texture coordinates for image textures.
+    #[inline]
+    pub fn color_at_uv(&self, p: Vec3, n: Vec3, uv: Vec2) -> Color {
+        match (&self.texture, self.kind) {
+            (Some(t), PatternKind::Texture) => t.sample(uv) * self.colors[0],
+            _ => self.color_at(p, n),
+        }
     }
 
     /// The colour at object-space point `p` on a surface with outward normal `n`.
@@ -65,13 +99,14 @@ impl Pattern {
     /// cells with the rounding of each hit point.
     #[inline]
     pub fn color_at(&self, p: Vec3, n: Vec3) -> Color {
-        if self.kind == PatternKind::Solid {
+        if matches!(self.kind, PatternKind::Solid | PatternKind::Texture) {
+            // A texture without uvs shows its tint.
             return self.colors[0];
         }
         let q = (p - n * (self.size * 1e-4)) / self.size;
         let pick = |cell: f32| self.colors[(cell.rem_euclid(2.0) >= 1.0) as usize];
         match self.kind {
-            PatternKind::Solid => self.colors[0],
+            PatternKind::Solid | PatternKind::Texture => self.colors[0],
             PatternKind::Checker => pick(q.x.floor() + q.y.floor() + q.z.floor()),
             PatternKind::Stripes => pick(q.x.floor()),
             PatternKind::Rings => pick((q.x * q.x + q.z * q.z).sqrt().floor()),
@@ -112,5 +147,18 @@ mod tests {
         let g = Pattern::new(PatternKind::Gradient, [A, B], 2.0);
         let mid = g.color_at(Vec3::new(1.0, 0.0, 0.0), Vec3::Y);
         assert!((mid - Vec3::splat(0.5)).length() < 1e-3);
+    }
+
+    #[test]
+    fn texture_is_tinted_and_needs_uv() {
+        let tex = Arc::new(Texture::new(1, 2, vec![Color::ONE, Color::splat(0.5)]));
+        let p = Pattern::texture(tex, Color::new(1.0, 0.5, 0.0));
+        // Bottom texel (v = 0.25) is 0.5 grey, times the tint.
+        let c = p.color_at_uv(Vec3::ZERO, Vec3::Y, Vec2::new(0.5, 0.25));
+        assert_eq!(c, Color::new(0.5, 0.25, 0.0));
+        assert_eq!(p.color_at(Vec3::ZERO, Vec3::Y), Color::new(1.0, 0.5, 0.0));
+        // Procedural patterns ignore uv.
+        let s = Pattern::new(PatternKind::Stripes, [A, B], 0.5);
+        assert_eq!(s.color_at_uv(Vec3::new(0.25, 0.0, 0.0), Vec3::Z, Vec2::ONE), A);
     }
 }

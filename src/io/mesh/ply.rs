@@ -1,0 +1,517 @@
+//! Stage 8 — PLY (Stanford polygon files), ASCII and binary in both byte orders, read by
+//! hand: one pass over the bytes, no per-element allocation.
+//!
+//! | PLY element / property | mapped to |
+//! |---|---|
+//! | `vertex` `x y z` | position (any numeric type) |
+//! | `vertex` `nx ny nz` | vertex normal |
+//! | `vertex` `u v` / `s t` / `texture_u texture_v` / `texture_s texture_t` | uv (`v` up) |
+//! | `vertex` `red green blue` | vertex colour: integers are 8-bit sRGB (0–255, decoded to linear), floats are linear 0–1 |
+//! | `face` list `vertex_indices` / `vertex_index` | polygon, fan-triangulated `(0, k, k+1)` in file order, so triangle `i` is the `i`-th of that fan |
+//! | any other element or property | read past and ignored |
+//!
+//! Types: `char uchar short ushort int uint float double` and their `int8 … float64`
+//! names. The header may be at most 64 KiB. A header's element counts are never trusted
+//! for allocation: storage grows with the data actually read, capped by what the remaining
+//! bytes can hold. Truncated data, an index out of range or a negative one is an error
+//! naming the file and the byte (binary) or line (ASCII); faces with fewer than 3 vertices
+//! are skipped and counted.
+
+use super::{LoadedMesh, MeshFileError, MeshOptions, Result, finish, read_file};
+use crate::geometry::Mesh;
+use crate::math::{Color, Vec3};
+use crate::shading::srgb_to_linear;
+use glam::Vec2;
+use std::path::Path;
+
+const MAX_HEADER: usize = 64 * 1024;
+
+/// Loads a PLY file.
+pub fn load(path: &Path, options: MeshOptions) -> Result<LoadedMesh> {
+    let bytes = read_file(path)?;
+    let mut warnings = Vec::new();
+    let (mesh, skipped) = parse(path, &bytes)?;
+    let mesh = finish(path, mesh, skipped, options, &mut warnings)?;
+    Ok(LoadedMesh { mesh, warnings })
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    Ascii,
+    BinaryLe,
+    BinaryBe,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Scalar {
+    fn from_name(s: &str) -> Option<Scalar> {
+        Some(match s {
+            "char" | "int8" => Scalar::I8,
+            "uchar" | "uint8" => Scalar::U8,
+            "short" | "int16" => Scalar::I16,
+            "ushort" | "uint16" => Scalar::U16,
+            "int" | "int32" => Scalar::I32,
+            "uint" | "uint32" => Scalar::U32,
+            "float" | "float32" => Scalar::F32,
+            "double" | "float64" => Scalar::F64,
+            _ => return None,
+        })
+    }
+
+    fn size(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::F64 => 8,
+        }
+    }
+
+    fn is_float(self) -> bool {
+        matches!(self, Scalar::F32 | Scalar::F64)
+    }
+
+    /// Reads one value; precondition: `b.len() >= self.size()`.
+    #[inline]
+    fn read(self, b: &[u8], big: bool) -> f64 {
+        macro_rules! get {
+            ($t:ty, $n:expr) => {{
+                let a: [u8; $n] = b[..$n].try_into().unwrap_or([0; $n]);
+                (if big {
+                    <$t>::from_be_bytes(a)
+                } else {
+                    <$t>::from_le_bytes(a)
+                }) as f64
+            }};
+        }
+        match self {
+            Scalar::I8 => b[0] as i8 as f64,
+            Scalar::U8 => b[0] as f64,
+            Scalar::I16 => get!(i16, 2),
+            Scalar::U16 => get!(u16, 2),
+            Scalar::I32 => get!(i32, 4),
+            Scalar::U32 => get!(u32, 4),
+            Scalar::F32 => get!(f32, 4),
+            Scalar::F64 => get!(f64, 8),
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+enum Property {
+    Scalar(Scalar),
+    /// A list: the type of its count, then of its items.
+    List(Scalar, Scalar),
+}
+
+#[derive(Clone, Debug)]
+struct Element {
+    name: String,
+    count: u64,
+    properties: Vec<(String, Property)>,
+}
+
+struct Header {
+    format: Format,
+    elements: Vec<Element>,
+    /// Byte offset where the data starts.
+    body: usize,
+}
+
+fn parse_header(path: &Path, bytes: &[u8]) -> Result<Header> {
+    let err_line = |line: usize, m: String| MeshFileError::at_line(path, line, m);
+    if !bytes.starts_with(b"ply") {
+        return Err(MeshFileError::new(
+            path,
+            "not a PLY file (it must start with `ply`)",
+        ));
+    }
+    let limit = bytes.len().min(MAX_HEADER);
+    let end = bytes[..limit]
+        .windows(10)
+        .position(|w| w == b"end_header")
+        .ok_or_else(|| {
+            MeshFileError::new(
+                path,
+                format!("no `end_header` in the first {MAX_HEADER} bytes (truncated or not PLY)"),
+            )
+        })?;
+    // The data starts after the end_header line's newline (\n or \r\n).
+    let mut body = end + 10;
+    while body < bytes.len() && bytes[body] != b'\n' {
+        if !matches!(bytes[body], b'\r' | b' ' | b'\t') {
+            return Err(MeshFileError::new(path, "junk after `end_header`"));
+        }
+        body += 1;
+    }
+    body += 1;
+    let text = String::from_utf8_lossy(&bytes[..end]);
+    let mut format = None;
+    let mut elements: Vec<Element> = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let words: Vec<&str> = line.split_ascii_whitespace().collect();
+        match words.as_slice() {
+            [] | ["ply"] => {}
+            ["comment" | "obj_info", ..] => {}
+            ["format", f, version] => {
+                if *version != "1.0" {
+                    return Err(err_line(line_no, format!("unsupported PLY version {version}")));
+                }
+                format = Some(match *f {
+                    "ascii" => Format::Ascii,
+                    "binary_little_endian" => Format::BinaryLe,
+                    "binary_big_endian" => Format::BinaryBe,
+                    other => return Err(err_line(line_no, format!("unknown format `{other}`"))),
+                });
+            }
+            ["element", name, count] => {
+                let count = count
+                    .parse::<u64>()
+                    .map_err(|_| err_line(line_no, format!("bad element count `{count}`")))?;
+                elements.push(Element {
+                    name: name.to_string(),
+                    count,
+                    properties: Vec::new(),
+                });
+            }
+            ["property", "list", count_ty, item_ty, name] => {
+                let (Some(c), Some(t)) = (Scalar::from_name(count_ty), Scalar::from_name(item_ty))
+                else {
+                    return Err(err_line(line_no, format!("unknown type in `{line}`")));
+                };
+                if c.is_float() {
+                    return Err(err_line(line_no, "a list count must be an integer type".into()));
+                }
+                elements
+                    .last_mut()
+                    .ok_or_else(|| err_line(line_no, "property before any element".into()))?
+                    .properties
+                    .push((name.to_string(), Property::List(c, t)));
+            }
+            ["property", ty, name] => {
+                let t = Scalar::from_name(ty)
+                    .ok_or_else(|| err_line(line_no, format!("unknown property type `{ty}`")))?;
+                elements
+                    .last_mut()
+                    .ok_or_else(|| err_line(line_no, "property before any element".into()))?
+                    .properties
+                    .push((name.to_string(), Property::Scalar(t)));
+            }
+            _ => return Err(err_line(line_no, format!("cannot read header line `{line}`"))),
+        }
+    }
+    let format = format.ok_or_else(|| MeshFileError::new(path, "header has no `format` line"))?;
+    Ok(Header {
+        format,
+        elements,
+        body,
+    })
+}
+
+/// Where the properties the renderer uses sit in a vertex.
+#[derive(Default)]
+struct VertexLayout {
+    position: [Option<usize>; 3],
+    normal: [Option<usize>; 3],
+    uv: [Option<usize>; 2],
+    color: [Option<usize>; 3],
+}
+
+impl VertexLayout {
+    fn of(e: &Element) -> VertexLayout {
+        let find = |names: &[&str]| e.properties.iter().position(|(n, _)| names.contains(&n.as_str()));
+        VertexLayout {
+            position: [find(&["x"]), find(&["y"]), find(&["z"])],
+            normal: [find(&["nx"]), find(&["ny"]), find(&["nz"])],
+            uv: [
+                find(&["u", "s", "texture_u", "texture_s"]),
+                find(&["v", "t", "texture_v", "texture_t"]),
+            ],
+            color: [
+                find(&["red", "r", "diffuse_red"]),
+                find(&["green", "g", "diffuse_green"]),
+                find(&["blue", "b", "diffuse_blue"]),
+            ],
+        }
+    }
+}
+
+/// Reads the values of one element into `values` (one per scalar property; lists go to
+/// `list`, only the first list of the element is kept). Implemented per format.
+trait Reader {
+    /// Position for error messages.
+    fn location(&self, path: &Path) -> MeshFileError;
+    fn scalar(&mut self, t: Scalar) -> std::result::Result<f64, String>;
+    fn remaining_hint(&self) -> usize;
+}
+
+struct Binary<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    big: bool,
+}
+
+impl Reader for Binary<'_> {
+    fn location(&self, path: &Path) -> MeshFileError {
+        MeshFileError::at_byte(path, self.pos as u64, "")
+    }
+    #[inline]
+    fn scalar(&mut self, t: Scalar) -> std::result::Result<f64, String> {
+        let n = t.size();
+        match self.bytes.get(self.pos..self.pos + n) {
+            Some(b) => {
+                self.pos += n;
+                Ok(t.read(b, self.big))
+            }
+            None => Err("the file ends early (truncated data)".into()),
+        }
+    }
+    fn remaining_hint(&self) -> usize {
+        self.bytes.len().saturating_sub(self.pos)
+    }
+}
+
+struct Ascii<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    line: usize,
+}
+
+impl Reader for Ascii<'_> {
+    fn location(&self, path: &Path) -> MeshFileError {
+        MeshFileError::at_line(path, self.line, "")
+    }
+    #[inline]
+    fn scalar(&mut self, t: Scalar) -> std::result::Result<f64, String> {
+        let b = self.bytes;
+        while self.pos < b.len() && b[self.pos].is_ascii_whitespace() {
+            if b[self.pos] == b'\n' {
+                self.line += 1;
+            }
+            self.pos += 1;
+        }
+        let start = self.pos;
+        while self.pos < b.len() && !b[self.pos].is_ascii_whitespace() {
+            self.pos += 1;
+        }
+        if start == self.pos {
+            return Err("the file ends early (truncated data)".into());
+        }
+        let word = std::str::from_utf8(&b[start..self.pos]).unwrap_or("");
+        let v: f64 = if t.is_float() {
+            word.parse().map_err(|_| format!("`{word}` is not a number"))?
+        } else {
+            word.parse::<i64>()
+                .map_err(|_| format!("`{word}` is not an integer"))? as f64
+        };
+        Ok(v)
+    }
+    fn remaining_hint(&self) -> usize {
+        // Each ASCII value takes at least two bytes ("0 ").
+        self.bytes.len().saturating_sub(self.pos) / 2
+    }
+}
+
+/// Parses a PLY file: the mesh (not yet repaired) and the number of faces with fewer than
+/// 3 vertices that were skipped.
+pub fn parse(path: &Path, bytes: &[u8]) -> Result<(Mesh, usize)> {
+    let header = parse_header(path, bytes)?;
+    let start = header.body.min(bytes.len());
+    match header.format {
+        Format::Ascii => {
+            let line = bytes[..start].iter().filter(|&&b| b == b'\n').count() + 1;
+            let mut r = Ascii {
+                bytes,
+                pos: start,
+                line,
+            };
+            read_body(path, &header, &mut r)
+        }
+        Format::BinaryLe | Format::BinaryBe => {
+            let mut r = Binary {
+                bytes,
+                pos: start,
+                big: header.format == Format::BinaryBe,
+            };
+            read_body(path, &header, &mut r)
+        }
+    }
+}
+
+fn read_body<R: Reader>(path: &Path, header: &Header, r: &mut R) -> Result<(Mesh, usize)> {
+    let mut mesh = Mesh::default();
+    let mut skipped = 0usize;
+    let mut seen_vertex = false;
+    let mut seen_face = false;
+    let fail = |r: &R, msg: String| -> MeshFileError {
+        let mut e = r.location(path);
+        e.message = msg;
+        e
+    };
+    for e in &header.elements {
+        let is_vertex = e.name == "vertex" && !seen_vertex;
+        let is_face = e.name == "face" && !seen_face;
+        seen_vertex |= is_vertex;
+        seen_face |= is_face;
+        // The smallest size one element can take bounds how many the rest of the file
+        // can hold; a header claiming more is refused before anything is allocated.
+        let min_size: usize = e
+            .properties
+            .iter()
+            .map(|(_, p)| match p {
+                Property::Scalar(t) => t.size(),
+                Property::List(c, _) => c.size(),
+            })
+            .sum::<usize>()
+            .max(1);
+        let fits = (r.remaining_hint() / min_size) as u64;
+        if e.count > fits {
+            return Err(fail(
+                r,
+                format!(
+                    "header claims {} `{}` elements, but the rest of the file can hold at most {fits} (truncated?)",
+                    e.count, e.name
+                ),
+            ));
+        }
+        let count = e.count as usize;
+        let layout = VertexLayout::of(e);
+        let has = |slots: &[Option<usize>]| slots.iter().all(Option::is_some);
+        let index_list = e
+            .properties
+            .iter()
+            .position(|(n, p)| matches!(p, Property::List(..)) && (n == "vertex_indices" || n == "vertex_index"));
+        if is_vertex {
+            if !has(&layout.position) {
+                return Err(MeshFileError::new(path, "the vertex element has no x, y, z properties"));
+            }
+            mesh.positions.reserve(count);
+            if has(&layout.normal) {
+                mesh.normals.reserve(count);
+            }
+            if has(&layout.uv) {
+                mesh.uvs.reserve(count);
+            }
+            if has(&layout.color) {
+                mesh.colors.reserve(count);
+            }
+        }
+        if is_face && index_list.is_none() {
+            return Err(MeshFileError::new(path, "the face element has no vertex_indices list"));
+        }
+        if is_face {
+            mesh.triangles.reserve(count);
+        }
+        let n_props = e.properties.len();
+        let mut values = vec![0.0f64; n_props];
+        let mut color_ints = [false; 3];
+        for (k, slot) in layout.color.iter().enumerate() {
+            if let Some(i) = slot {
+                color_ints[k] = matches!(e.properties[*i].1, Property::Scalar(t) if !t.is_float());
+            }
+        }
+        let mut poly: Vec<u32> = Vec::new();
+        for element_index in 0..count {
+            for (pi, (_, p)) in e.properties.iter().enumerate() {
+                match *p {
+                    Property::Scalar(t) => values[pi] = r.scalar(t).map_err(|m| fail(r, m))?,
+                    Property::List(ct, it) => {
+                        let n = r.scalar(ct).map_err(|m| fail(r, m))?;
+                        if n < 0.0 {
+                            return Err(fail(r, format!("negative list length {n}")));
+                        }
+                        let n = n as usize;
+                        let keep = is_face && Some(pi) == index_list;
+                        if keep {
+                            poly.clear();
+                        }
+                        for _ in 0..n {
+                            let v = r.scalar(it).map_err(|m| fail(r, m))?;
+                            if keep {
+                                if !(v >= 0.0 && v < u32::MAX as f64) || v.fract() != 0.0 {
+                                    return Err(fail(
+                                        r,
+                                        format!("face {element_index} has vertex index {v}, which is not a valid index"),
+                                    ));
+                                }
+                                poly.push(v as u32);
+                            }
+                        }
+                    }
+                }
+            }
+            if is_vertex {
+                let get = |slot: Option<usize>| slot.map_or(0.0, |i| values[i]) as f32;
+                let [x, y, z] = layout.position;
+                mesh.positions.push(Vec3::new(get(x), get(y), get(z)));
+                if has(&layout.normal) {
+                    let [x, y, z] = layout.normal;
+                    mesh.normals.push(Vec3::new(get(x), get(y), get(z)));
+                }
+                if has(&layout.uv) {
+                    mesh.uvs.push(Vec2::new(get(layout.uv[0]), get(layout.uv[1])));
+                }
+                if has(&layout.color) {
+                    let mut c = [0.0f32; 3];
+                    for k in 0..3 {
+                        let v = get(layout.color[k]);
+                        c[k] = if color_ints[k] {
+                            srgb_to_linear((v / 255.0).clamp(0.0, 1.0))
+                        } else {
+                            v
+                        };
+                    }
+                    mesh.colors.push(Color::from_array(c));
+                }
+            } else if is_face {
+                if poly.len() < 3 {
+                    skipped += 1;
+                    continue;
+                }
+                for k in 1..poly.len() - 1 {
+                    mesh.triangles.push([poly[0], poly[k], poly[k + 1]]);
+                }
+            }
+        }
+    }
+    if !seen_vertex {
+        return Err(MeshFileError::new(path, "the file has no vertex element"));
+    }
+    Ok((mesh, skipped))
+}
+
+/// Writes a binary little-endian PLY of positions and triangles (for tests and the load
+/// benchmark).
+pub fn write_binary_le(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<u8> {
+    let mut out = format!(
+        "ply\nformat binary_little_endian 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nelement face {}\nproperty list uchar uint vertex_indices\nend_header\n",
+        positions.len(),
+        triangles.len()
+    )
+    .into_bytes();
+    out.reserve(positions.len() * 12 + triangles.len() * 13);
+    for p in positions {
+        for c in p.to_array() {
+            out.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for t in triangles {
+        out.push(3);
+        for i in t {
+            out.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    out
+}
