@@ -2,6 +2,8 @@
 //! ([`sampler`]), the image they accumulate into ([`film`]) and the parallel loop over
 //! tiles that drives them ([`renderer`]).
 
+pub mod aov;
+pub mod explain;
 pub mod film;
 pub mod integrator;
 pub mod renderer;
@@ -9,6 +11,6 @@ pub mod sampler;
 mod stats;
 
 pub use film::Image;
-pub use integrator::{MediumStack, Whitted};
+pub use integrator::{LightEvent, MediumStack, RayKind, Recorder, Whitted};
 pub use renderer::{Progress, RenderOptions, RenderOutput, render};
 pub use stats::RayStats;

@@ -1,0 +1,639 @@
+//! Inspection — images of what the renderer did (AOVs, "arbitrary output variables"),
+//! one value per pixel, written beside the render as `NAME.png` (false colour, with a
+//! legend strip) and `NAME.exr` (the raw values).
+//!
+//! | name | EXR channels (R, G, B), raw | PNG |
+//! |---|---|---|
+//! | `depth` | `t` of the primary hit, the distance from the eye; `+inf` for a miss | viridis, nearest hit yellow, farthest purple; miss black |
+//! | `normal` | world geometric normal (x, y, z), pointing out of the solid; 0 for a miss | `(n + 1) / 2` per channel, no sRGB curve; miss black |
+//! | `albedo` | surface colour `O` at the primary hit (linear); 0 for a miss | `O`, sRGB-encoded; miss black |
+//! | `object-id` | object index (scene-file order) in all three; −1 for a miss | one hue per id; miss black; legend swatches |
+//! | `material-id` | material index in all three; −1 for a miss | as `object-id` |
+//! | `tree-depth` | deepest ray depth traced over the pixel's samples (0: primary only) | viridis from 0 (purple) to the maximum (yellow) |
+//! | `tests` | R primitive tests, G bounding-volume node tests, B = R + G, over the pixel's samples (shadow rays included) | viridis of B from 0 to the maximum |
+//! | `shadow-rays` | shadow rays cast over the pixel's samples, in all three | viridis from 0 to the maximum |
+//!
+//! The first five come from the pixel-centre primary ray alone (averaging ids or normals
+//! would mean nothing). The last three trace every sample of the pixel through the
+//! renderer's integrator, with a [`Recorder`] for the tree depth, so they count exactly
+//! the work the render did. PNG legends are a 14-pixel strip below the image: a colour
+//! bar from the minimum (left) to the maximum (right), labelled at both ends, or for ids
+//! a swatch and number per id present; `normal` and `albedo` have none.
+
+use super::explain::centre_ray;
+use super::integrator::{MediumStack, RayKind, Recorder, Whitted};
+use super::{Image, RayStats, sampler};
+use crate::accel::TraversalStats;
+use crate::geometry::SurfaceInteraction;
+use crate::io::image_out::{ImageFormat, WriteError, write_atomically};
+use crate::io::write_image;
+use crate::math::{Color, Ray, Rng, Vec3};
+use crate::render::film::encode_srgb;
+use crate::scene::Scene;
+use rayon::prelude::*;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+/// One AOV, the `--aov` value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum AovKind {
+    Depth,
+    Normal,
+    Albedo,
+    ObjectId,
+    MaterialId,
+    TreeDepth,
+    Tests,
+    ShadowRays,
+}
+
+impl AovKind {
+    pub const ALL: [AovKind; 8] = [
+        AovKind::Depth,
+        AovKind::Normal,
+        AovKind::Albedo,
+        AovKind::ObjectId,
+        AovKind::MaterialId,
+        AovKind::TreeDepth,
+        AovKind::Tests,
+        AovKind::ShadowRays,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            AovKind::Depth => "depth",
+            AovKind::Normal => "normal",
+            AovKind::Albedo => "albedo",
+            AovKind::ObjectId => "object-id",
+            AovKind::MaterialId => "material-id",
+            AovKind::TreeDepth => "tree-depth",
+            AovKind::Tests => "tests",
+            AovKind::ShadowRays => "shadow-rays",
+        }
+    }
+
+    /// Needs every sample traced (not just the centre ray's first hit).
+    fn counts_work(self) -> bool {
+        matches!(
+            self,
+            AovKind::TreeDepth | AovKind::Tests | AovKind::ShadowRays
+        )
+    }
+}
+
+impl fmt::Display for AovKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for AovKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        AovKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = AovKind::ALL.iter().map(|k| k.name()).collect();
+                format!("unknown AOV `{s}` (expected one of: {})", names.join(", "))
+            })
+    }
+}
+
+/// One AOV image: the raw values as the EXR stores them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Aov {
+    pub kind: AovKind,
+    pub raw: Image,
+}
+
+/// What one pixel yields; misses keep the defaults the table above names.
+#[derive(Clone, Copy, Debug)]
+struct PixelData {
+    t: f32,
+    normal: Vec3,
+    albedo: Color,
+    object: f32,
+    material: f32,
+    tree_depth: u32,
+    traversal: TraversalStats,
+    shadow: u64,
+}
+
+impl Default for PixelData {
+    fn default() -> Self {
+        Self {
+            t: f32::INFINITY,
+            normal: Vec3::ZERO,
+            albedo: Color::ZERO,
+            object: -1.0,
+            material: -1.0,
+            tree_depth: 0,
+            traversal: TraversalStats::default(),
+            shadow: 0,
+        }
+    }
+}
+
+/// Keeps the deepest ray depth the integrator began and, when asked, the primary ray's
+/// hit with the surface colour the integrator evaluated there.
+#[derive(Default)]
+struct AovRecorder {
+    deepest: u32,
+    current: u32,
+    capture: bool,
+    first: Option<(SurfaceInteraction, Color)>,
+}
+
+impl Recorder for AovRecorder {
+    #[inline]
+    fn begin_ray(&mut self, _kind: RayKind, depth: u32, _ray: &Ray, _weight: f32) {
+        self.deepest = self.deepest.max(depth);
+        self.current = depth;
+    }
+
+    #[inline]
+    fn hit(&mut self, hit: &SurfaceInteraction, _entering: bool, _m: &MediumStack, color: Color) {
+        // The root's hit comes before any child begins.
+        if self.capture && self.current == 0 && self.first.is_none() {
+            self.first = Some((*hit, color));
+        }
+    }
+}
+
+fn pixel(
+    scene: &Scene,
+    integrator: &Whitted,
+    x: u32,
+    y: u32,
+    first_hit: bool,
+    work: bool,
+) -> PixelData {
+    let mut d = PixelData::default();
+    let n = scene.settings.samples.max(1);
+    let media = MediumStack::default();
+    let mut first = None;
+    if work {
+        // The sample loop of `renderer::render_pixel`, with a recorder; the tests check
+        // that its counts add up to the render's. At one sample that sample is the
+        // centre ray, so it also gives the first hit.
+        let mut rng = Rng::for_pixel(x, y, scene.settings.seed);
+        let mut stats = RayStats::default();
+        let mut rec = AovRecorder {
+            capture: first_hit && n == 1,
+            ..AovRecorder::default()
+        };
+        sampler::for_each_sample(n, &mut rng, |sx, sy| {
+            let ray = scene.camera.ray(x, y, sx, sy);
+            stats.primary += 1;
+            integrator.trace_with(&ray, 0, &media, &mut stats, &mut rec);
+        });
+        d.tree_depth = rec.deepest;
+        d.traversal = stats.traversal;
+        d.shadow = stats.shadow;
+        first = rec.first;
+    }
+    if first_hit && !(work && n == 1) {
+        // Traced rather than intersected, so the colour is the one the integrator uses.
+        let mut rec = AovRecorder {
+            capture: true,
+            ..AovRecorder::default()
+        };
+        let mut scratch = RayStats::default();
+        let ray = centre_ray(scene, x, y);
+        integrator.trace_with(&ray, 0, &media, &mut scratch, &mut rec);
+        first = rec.first;
+    }
+    if let Some((hit, color)) = first {
+        let prim = &scene.primitives[hit.primitive as usize];
+        d.t = hit.t;
+        d.normal = hit.normal;
+        d.albedo = color;
+        d.object = prim.object as f32;
+        d.material = prim.material as f32;
+    }
+    d
+}
+
+/// Computes the AOVs `kinds` names (in that order; repeats are kept), over the rayon
+/// pool the caller runs in.
+pub fn render_aovs(scene: &Scene, kinds: &[AovKind]) -> Vec<Aov> {
+    if kinds.is_empty() {
+        return Vec::new();
+    }
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    let first_hit = kinds.iter().any(|k| !k.counts_work());
+    let work = kinds.iter().any(|k| k.counts_work());
+    let integrator = Whitted::new(scene);
+    let rows: Vec<Vec<PixelData>> = (0..h)
+        .into_par_iter()
+        .map(|y| {
+            (0..w)
+                .map(|x| pixel(scene, &integrator, x, y, first_hit, work))
+                .collect()
+        })
+        .collect();
+    kinds
+        .iter()
+        .map(|&kind| {
+            let mut raw = Image::new(w, h);
+            for (y, row) in rows.iter().enumerate() {
+                for (x, d) in row.iter().enumerate() {
+                    raw.set(x as u32, y as u32, value(kind, d));
+                }
+            }
+            Aov { kind, raw }
+        })
+        .collect()
+}
+
+fn value(kind: AovKind, d: &PixelData) -> Color {
+    match kind {
+        AovKind::Depth => Color::splat(d.t),
+        AovKind::Normal => d.normal,
+        AovKind::Albedo => d.albedo,
+        AovKind::ObjectId => Color::splat(d.object),
+        AovKind::MaterialId => Color::splat(d.material),
+        AovKind::TreeDepth => Color::splat(d.tree_depth as f32),
+        AovKind::Tests => {
+            let (p, n) = (d.traversal.primitive_tests, d.traversal.nodes);
+            Color::new(p as f32, n as f32, (p + n) as f32)
+        }
+        AovKind::ShadowRays => Color::splat(d.shadow as f32),
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// False colour
+
+/// Height of the legend strip below scalar and id AOVs.
+pub const LEGEND_ROWS: u32 = 14;
+
+/// Viridis (matplotlib's perceptually uniform map) at 9 stops, sRGB 8-bit.
+const VIRIDIS: [[u8; 3]; 9] = [
+    [68, 1, 84],
+    [71, 44, 122],
+    [59, 81, 139],
+    [44, 113, 142],
+    [33, 144, 141],
+    [39, 173, 129],
+    [92, 200, 99],
+    [170, 220, 50],
+    [253, 231, 37],
+];
+
+/// Viridis at `s ∈ [0, 1]` (clamped), linearly between stops.
+pub fn viridis(s: f32) -> [u8; 3] {
+    let s = if s.is_nan() { 0.0 } else { s.clamp(0.0, 1.0) };
+    let f = s * (VIRIDIS.len() - 1) as f32;
+    let k = (f as usize).min(VIRIDIS.len() - 2);
+    let t = f - k as f32;
+    let (a, b) = (VIRIDIS[k], VIRIDIS[k + 1]);
+    std::array::from_fn(|c| (a[c] as f32 + (b[c] as f32 - a[c] as f32) * t + 0.5) as u8)
+}
+
+/// A distinct colour per id: hues a golden angle apart.
+pub fn id_color(id: u32) -> [u8; 3] {
+    let hue = (id as f32 * 0.618_034).fract() * 6.0;
+    let (s, v) = (0.65f32, 0.95f32);
+    let c = v * s;
+    let x = c * (1.0 - (hue % 2.0 - 1.0).abs());
+    let (r, g, b) = match hue as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    [r, g, b].map(|u| ((u + m) * 255.0 + 0.5) as u8)
+}
+
+/// The range a gradient legend spans.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Range {
+    pub min: f32,
+    pub max: f32,
+}
+
+impl Range {
+    fn of(values: impl Iterator<Item = f32>, from_zero: bool) -> Range {
+        let mut r = Range {
+            min: if from_zero { 0.0 } else { f32::INFINITY },
+            max: if from_zero { 0.0 } else { f32::NEG_INFINITY },
+        };
+        for v in values.filter(|v| v.is_finite()) {
+            r.min = r.min.min(v);
+            r.max = r.max.max(v);
+        }
+        if r.min > r.max {
+            r = Range { min: 0.0, max: 0.0 };
+        }
+        r
+    }
+
+    /// `v` mapped to [0, 1]; an empty range maps everything to 0.
+    fn unit(&self, v: f32) -> f32 {
+        if self.max > self.min {
+            (v - self.min) / (self.max - self.min)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The false-colour picture of an AOV, sRGB 8-bit RGB rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FalseColor {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<u8>,
+    /// One line saying how to read the picture.
+    pub legend: String,
+}
+
+impl Aov {
+    /// The values the PNG maps; `None` for misses.
+    fn scalar(&self, c: Color) -> Option<f32> {
+        match self.kind {
+            AovKind::Depth => c.x.is_finite().then_some(c.x),
+            AovKind::Tests => Some(c.z),
+            AovKind::ObjectId | AovKind::MaterialId => (c.x >= 0.0).then_some(c.x),
+            _ => Some(c.x),
+        }
+    }
+
+    /// The range of the gradient legend (`None` for AOVs without one).
+    pub fn range(&self) -> Option<Range> {
+        let values = self.raw.pixels.iter().filter_map(|&c| self.scalar(c));
+        match self.kind {
+            AovKind::Depth => Some(Range::of(values, false)),
+            AovKind::TreeDepth | AovKind::Tests | AovKind::ShadowRays => {
+                Some(Range::of(values, true))
+            }
+            _ => None,
+        }
+    }
+
+    /// The PNG picture, legend strip included.
+    pub fn false_color(&self) -> FalseColor {
+        let (w, h) = (self.raw.width, self.raw.height);
+        let range = self.range();
+        let mut ids: Vec<u32> = Vec::new();
+        let mut rgb = Vec::with_capacity((w * (h + LEGEND_ROWS)) as usize * 3);
+        for &c in &self.raw.pixels {
+            let px = match (self.kind, self.scalar(c), range) {
+                (AovKind::Normal, _, _) => (c.to_array()).map(|v| {
+                    let u = ((v + 1.0) * 0.5).clamp(0.0, 1.0);
+                    (u * 255.0 + 0.5) as u8
+                }),
+                (AovKind::Albedo, _, _) => c.to_array().map(encode_srgb),
+                (AovKind::ObjectId | AovKind::MaterialId, Some(id), _) => {
+                    let id = id as u32;
+                    if let Err(k) = ids.binary_search(&id) {
+                        ids.insert(k, id);
+                    }
+                    id_color(id)
+                }
+                // Depth: nearest is brightest.
+                (AovKind::Depth, Some(v), Some(r)) => viridis(1.0 - r.unit(v)),
+                (_, Some(v), Some(r)) => viridis(r.unit(v)),
+                _ => [0, 0, 0],
+            };
+            rgb.extend_from_slice(&px);
+        }
+        let mut legend_rows = 0;
+        let legend = match (self.kind, range) {
+            (AovKind::Depth, Some(r)) => {
+                legend_rows = LEGEND_ROWS;
+                let strip = gradient_strip(w, r, |s| viridis(1.0 - s));
+                rgb.extend(strip);
+                format!(
+                    "depth: distance from the eye, viridis from {} (nearest, yellow) to {} (farthest, purple); black: no hit",
+                    label(r.min),
+                    label(r.max)
+                )
+            }
+            (kind, Some(r)) => {
+                legend_rows = LEGEND_ROWS;
+                rgb.extend(gradient_strip(w, r, viridis));
+                let what = match kind {
+                    AovKind::TreeDepth => "deepest ray depth",
+                    AovKind::Tests => "intersection tests (primitive + node)",
+                    _ => "shadow rays",
+                };
+                format!(
+                    "{kind}: {what} per pixel, viridis from {} (purple) to {} (yellow)",
+                    label(r.min),
+                    label(r.max)
+                )
+            }
+            (AovKind::ObjectId | AovKind::MaterialId, _) => {
+                legend_rows = LEGEND_ROWS;
+                rgb.extend(id_strip(w, &ids));
+                let list: Vec<String> = ids
+                    .iter()
+                    .map(|&id| {
+                        let [r, g, b] = id_color(id);
+                        format!("{id} #{r:02x}{g:02x}{b:02x}")
+                    })
+                    .collect();
+                format!(
+                    "{}: one colour per id ({}); black: no hit",
+                    self.kind,
+                    list.join(", ")
+                )
+            }
+            (AovKind::Normal, _) => {
+                "normal: RGB = (n + 1) / 2 of the outward world normal; black: no hit".into()
+            }
+            _ => "albedo: surface colour O, sRGB; black: no hit".into(),
+        };
+        FalseColor {
+            width: w,
+            height: h + legend_rows,
+            rgb,
+            legend,
+        }
+    }
+}
+
+/// A number short enough for the legend's font.
+fn label(v: f32) -> String {
+    if v == v.trunc() && v.abs() < 1e7 {
+        format!("{v:.0}")
+    } else if (0.01..1e5).contains(&v.abs()) {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
+/// 3×5 glyphs, one row per byte (bit 2 is the left column).
+fn glyph(c: char) -> [u8; 5] {
+    match c {
+        '0' => [7, 5, 5, 5, 7],
+        '1' => [2, 6, 2, 2, 7],
+        '2' => [7, 1, 7, 4, 7],
+        '3' => [7, 1, 7, 1, 7],
+        '4' => [5, 5, 7, 1, 1],
+        '5' => [7, 4, 7, 1, 7],
+        '6' => [7, 4, 7, 5, 7],
+        '7' => [7, 1, 1, 1, 1],
+        '8' => [7, 5, 7, 5, 7],
+        '9' => [7, 5, 7, 1, 7],
+        '.' => [0, 0, 0, 0, 2],
+        '-' => [0, 0, 7, 0, 0],
+        'e' => [0, 7, 7, 4, 7],
+        _ => [0; 5],
+    }
+}
+
+/// A black strip `LEGEND_ROWS` tall and `width` wide to draw the legend into.
+struct Strip {
+    width: u32,
+    rgb: Vec<u8>,
+}
+
+impl Strip {
+    fn new(width: u32) -> Self {
+        Self {
+            width,
+            rgb: vec![0; (width * LEGEND_ROWS) as usize * 3],
+        }
+    }
+
+    fn put(&mut self, x: i64, y: u32, c: [u8; 3]) {
+        if x >= 0 && (x as u32) < self.width && y < LEGEND_ROWS {
+            let k = (y * self.width + x as u32) as usize * 3;
+            self.rgb[k..k + 3].copy_from_slice(&c);
+        }
+    }
+
+    /// Text with its top-left corner at `(x, 8)`; returns the x after it.
+    fn text(&mut self, x: i64, s: &str) -> i64 {
+        let mut x = x;
+        for ch in s.chars() {
+            for (row, bits) in glyph(ch).iter().enumerate() {
+                for col in 0..3 {
+                    if bits & (4 >> col) != 0 {
+                        self.put(x + col, 8 + row as u32, [255, 255, 255]);
+                    }
+                }
+            }
+            x += 4;
+        }
+        x
+    }
+}
+
+fn text_width(s: &str) -> i64 {
+    s.chars().count() as i64 * 4 - 1
+}
+
+/// Rows 2–6 a colour bar from the minimum (left) to the maximum (right); rows 8–12 the
+/// two values.
+fn gradient_strip(width: u32, r: Range, colour: impl Fn(f32) -> [u8; 3]) -> Vec<u8> {
+    let mut strip = Strip::new(width);
+    for x in 0..width {
+        let s = if width > 1 {
+            x as f32 / (width - 1) as f32
+        } else {
+            0.0
+        };
+        for y in 2..7 {
+            strip.put(x as i64, y, colour(s));
+        }
+    }
+    let (lo, hi) = (label(r.min), label(r.max));
+    strip.text(0, &lo);
+    strip.text(width as i64 - text_width(&hi), &hi);
+    strip.rgb
+}
+
+/// A swatch and the number of each id present, left to right, as many as fit.
+fn id_strip(width: u32, ids: &[u32]) -> Vec<u8> {
+    let mut strip = Strip::new(width);
+    let mut x = 0i64;
+    for &id in ids {
+        let c = id_color(id);
+        for dx in 0..5 {
+            for y in 8..13 {
+                strip.put(x + dx, y, c);
+            }
+        }
+        x = strip.text(x + 6, &id.to_string()) + 3;
+        if x >= width as i64 {
+            break;
+        }
+    }
+    strip.rgb
+}
+
+/// Where `write_aov` puts `kind`'s files: `NAME.png` and `NAME.exr` in `dir`.
+pub fn aov_paths(dir: &Path, kind: AovKind) -> (PathBuf, PathBuf) {
+    (
+        dir.join(format!("{}.png", kind.name())),
+        dir.join(format!("{}.exr", kind.name())),
+    )
+}
+
+/// Writes `aov` as `NAME.png` (false colour) and `NAME.exr` (raw) in `dir`, each
+/// atomically; returns the two paths and the legend line.
+pub fn write_aov(aov: &Aov, dir: &Path) -> Result<(PathBuf, PathBuf, String), WriteError> {
+    let (png_path, exr_path) = aov_paths(dir, aov.kind);
+    let fc = aov.false_color();
+    let enc_err = |message: String| WriteError::Encode {
+        format: ImageFormat::Png,
+        message,
+    };
+    let img = image::RgbImage::from_raw(fc.width, fc.height, fc.rgb)
+        .ok_or_else(|| enc_err("buffer size mismatch".into()))?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png)
+        .map_err(|e| enc_err(e.to_string()))?;
+    write_atomically(&png_path, &bytes.into_inner())?;
+    write_image(&exr_path, &aov.raw)?;
+    Ok((png_path, exr_path, fc.legend))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for k in AovKind::ALL {
+            assert_eq!(k.name().parse::<AovKind>(), Ok(k));
+        }
+        assert!(
+            "heat"
+                .parse::<AovKind>()
+                .unwrap_err()
+                .contains("shadow-rays")
+        );
+    }
+
+    #[test]
+    fn viridis_ends_and_middle() {
+        assert_eq!(viridis(0.0), [68, 1, 84]);
+        assert_eq!(viridis(1.0), [253, 231, 37]);
+        assert_eq!(viridis(0.5), [33, 144, 141]);
+        // Halfway between stops 0 and 1: (68+71)/2 = 69.5 → 70, (1+44)/2 = 22.5 → 23.
+        assert_eq!(viridis(0.0625), [70, 23, 103]);
+        assert_eq!(viridis(f32::NAN), viridis(0.0));
+    }
+
+    #[test]
+    fn id_colours_differ_and_labels_are_short() {
+        // Hue 0 for id 0: (0.95, 0.95·0.35, 0.95·0.35) → (242, 85, 85).
+        assert_eq!(id_color(0), [242, 85, 85]);
+        assert_ne!(id_color(1), id_color(2));
+        assert_eq!(label(3.0), "3");
+        assert_eq!(label(4.25), "4.25");
+        assert_eq!(label(0.001234), "1.23e-3");
+    }
+}
