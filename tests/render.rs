@@ -317,3 +317,85 @@ fn samples_average_to_the_pixel_and_count_rays() {
     );
     assert!(close(c, Color::new(0.25, 0.5, 1.0)));
 }
+
+/// The default scene scaled about the origin by `k` (camera, lights, objects).
+fn scaled_default(k: f32) -> Scene {
+    let mut desc = parse_scene(
+        include_str!("../scenes/default.toml"),
+        "default.toml".as_ref(),
+    )
+    .unwrap();
+    desc.render.width = 96;
+    desc.render.height = 54;
+    desc.render.samples = 1;
+    desc.camera.position *= k;
+    desc.camera.look_at *= k;
+    for l in &mut desc.lights {
+        let Light::Point(p) = l;
+        p.position *= k;
+    }
+    let scale = Transform::new(glam::Affine3A::from_scale(Vec3::splat(k))).unwrap();
+    for o in &mut desc.objects {
+        o.transform = Some(match o.transform {
+            None => scale,
+            Some(t) => t.then(&scale).unwrap(),
+        });
+    }
+    Scene::build(desc).unwrap()
+}
+
+#[test]
+fn secondary_rays_are_robust_at_any_scale() {
+    // Shadow acne, self-hits and leaks all depend on an epsilon's size relative to the
+    // scene; with ULP-based spawning the same scene at 1e-3 and 1e4 gives the same image.
+    let reference = render(&scaled_default(1.0), &RenderOptions::default()).image;
+    for k in [1e-3f32, 1e4] {
+        let img = render(&scaled_default(k), &RenderOptions::default()).image;
+        let differing = reference
+            .pixels
+            .iter()
+            .zip(&img.pixels)
+            .filter(|(a, b)| (**a - **b).abs().max_element() > 0.02)
+            .count();
+        // Rounding moves a few silhouette or checker-edge pixels; acne would darken
+        // whole regions.
+        assert!(
+            differing * 100 < reference.pixels.len(),
+            "scale {k}: {differing} pixels differ"
+        );
+    }
+}
+
+#[test]
+fn thin_walls_block_light() {
+    // A 1e-4 thick slab between the light and the floor shadows it: no light leaks.
+    let mut d = one_pixel(0);
+    let floor = d.add_material(matte(Color::ONE, 0.0));
+    d.add_object(Plane::new(Vec3::new(0.0, 0.0, 4.0), Vec3::NEG_Z), floor);
+    d.lights
+        .push(Light::point(Vec3::new(0.0, 0.0, 1.0), Color::ONE));
+    let wall = d.add_material(Material::default());
+    d.add_object(
+        Cuboid::new(Vec3::new(-1.0, -1.0, 2.0), Vec3::new(1.0, 1.0, 2.0001)),
+        wall,
+    );
+    // The eye sits in front of the wall, so move it behind: look at the floor from the side.
+    d.camera.position = Vec3::new(0.0, 0.0, 3.0);
+    d.camera.look_at = Vec3::new(0.0, 0.0, 4.0);
+    assert!(close(pixel(d), Color::splat(0.1)));
+}
+
+#[test]
+fn cancelled_render_keeps_what_it_has() {
+    let scene = scaled_default(1.0);
+    let cancel = std::sync::atomic::AtomicBool::new(true);
+    let out = render(
+        &scene,
+        &RenderOptions {
+            cancel: Some(&cancel),
+            ..Default::default()
+        },
+    );
+    assert!(!out.complete);
+    assert_eq!(out.image.pixels.len(), 96 * 54);
+}

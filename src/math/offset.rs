@@ -4,8 +4,9 @@
 //! by a fixed epsilon fails for scenes much larger or smaller than that epsilon; instead
 //! the origin is moved along the geometric normal by a number of units in the last place
 //! of each coordinate (Wächter & Binder, "A Fast and Robust Method for Avoiding
-//! Self-Intersection", Ray Tracing Gems, 2019), plus a tiny absolute step near zero
-//! where ULPs vanish.
+//! Self-Intersection", Ray Tracing Gems, 2019). Near zero, where ULPs vanish, it moves by a
+//! tiny step relative to the scene's scale instead: the paper's absolute constants
+//! assume unit-sized scenes, and would be 2 % of a millimetre-sized sphere.
 
 use super::Vec3;
 
@@ -15,8 +16,10 @@ const INT_SCALE: f32 = 256.0;
 
 /// Moves `p` off the surface with geometric normal `n`, to the side `n` points to.
 /// `n` need not be normalised but must not be zero. Pass `-n` for the other side.
+/// `scale` is the scene's typical coordinate magnitude (1 for unit-sized scenes; see
+/// `Scene::spawn_scale`).
 #[inline]
-pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
+pub fn offset_origin(p: Vec3, n: Vec3, scale: f32) -> Vec3 {
     debug_assert!(n != Vec3::ZERO, "offset_origin needs a normal");
     let n = n.normalize();
     let of_i = [
@@ -30,9 +33,10 @@ pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
         f32::from_bits(moved as u32)
     };
     let p_i = Vec3::new(step(p.x, of_i[0]), step(p.y, of_i[1]), step(p.z, of_i[2]));
+    let (origin, float_scale) = (ORIGIN * scale, FLOAT_SCALE * scale);
     let pick = |c: f32, ci: f32, nc: f32| {
-        if c.abs() < ORIGIN {
-            c + FLOAT_SCALE * nc
+        if c.abs() < origin {
+            c + float_scale * nc
         } else {
             ci
         }
@@ -53,12 +57,12 @@ mod tests {
         for scale in [1e-3f32, 1.0, 1e3, 1e5] {
             let p = Vec3::new(0.3, 1.0, -0.7) * scale;
             let n = Vec3::new(0.2, 1.0, 0.1).normalize();
-            let q = offset_origin(p, n);
+            let q = offset_origin(p, n, scale);
             assert!((q - p).dot(n) > 0.0, "scale {scale}");
-            let r = offset_origin(p, -n);
+            let r = offset_origin(p, -n, scale);
             assert!((r - p).dot(n) < 0.0, "scale {scale}");
             // The step stays tiny relative to the scene.
-            assert!((q - p).length() < 1e-3 * scale.max(1.0), "scale {scale}");
+            assert!((q - p).length() < 1e-3 * scale, "scale {scale}");
         }
     }
 }
