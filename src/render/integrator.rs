@@ -16,7 +16,7 @@ use super::RayStats;
 use crate::geometry::SurfaceInteraction;
 use crate::math::{Color, Ray, Vec3, offset_origin};
 use crate::scene::Scene;
-use crate::shading::{optics, phong_light};
+use crate::shading::{LightSample, PhongTerms, optics, phong_light};
 
 /// The transparent objects a ray is inside, innermost last, with their indices.
 /// Holds up to 8 levels of nesting; deeper entries are not recorded.
@@ -84,6 +84,90 @@ impl MediumStack {
     }
 }
 
+/// What kind of ray a node of the ray tree is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum RayKind {
+    /// The camera ray (the root of a tree).
+    Primary,
+    /// The mirror ray, weight `k_s`.
+    Reflected,
+    /// The transmitted ray by Snell's law, weight `k_t`.
+    Refracted,
+    /// The mirror ray when refraction is impossible: it carries `k_s + k_t`.
+    TotalInternalReflection,
+    /// A ray towards a light (never traced recursively).
+    Shadow,
+}
+
+impl RayKind {
+    /// The name used in `whitted explain` output.
+    pub fn name(self) -> &'static str {
+        match self {
+            RayKind::Primary => "primary",
+            RayKind::Reflected => "reflected",
+            RayKind::Refracted => "refracted",
+            RayKind::TotalInternalReflection => "total-internal-reflection",
+            RayKind::Shadow => "shadow",
+        }
+    }
+}
+
+/// What became of one light at a shading point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightEvent<'r> {
+    /// The point is at the light itself: no direction, no term.
+    AtLight,
+    /// The light is behind the geometric or shading normal: no shadow ray is cast.
+    Behind(LightSample),
+    /// The shadow ray `ray` (extent `light.distance`) hit something: no term.
+    Blocked { light: LightSample, ray: &'r Ray },
+    /// The light is seen: `terms` were added to the node.
+    Lit {
+        light: LightSample,
+        ray: &'r Ray,
+        terms: PhongTerms,
+    },
+}
+
+/// Watches the recursion from inside: the integrator calls it at each step, so what a
+/// recorder sees is what the renderer computed. `()` records nothing and compiles away
+/// (the renderer uses it); `render::explain` builds the ray tree with one.
+///
+/// Calls nest: `begin_ray`, then for a ray that hits `hit`, `ambient`, one `light` per
+/// light, the children (each a nested `begin_ray` … `end_ray`) or `cut_off`, then `end_ray`.
+pub trait Recorder {
+    /// A ray of `kind` at `depth` starts; its radiance will be scaled by `weight` in its
+    /// parent (1 for the root).
+    #[inline(always)]
+    fn begin_ray(&mut self, _kind: RayKind, _depth: u32, _ray: &Ray, _weight: f32) {}
+    /// The ray hit `hit`, from outside (`entering`) or inside, carrying `media`; the
+    /// surface colour there is `color`.
+    #[inline(always)]
+    fn hit(
+        &mut self,
+        _hit: &SurfaceInteraction,
+        _entering: bool,
+        _media: &MediumStack,
+        _color: Color,
+    ) {
+    }
+    /// The ambient term `k_a·O·I_a`.
+    #[inline(always)]
+    fn ambient(&mut self, _term: Color) {}
+    /// Light number `index` at the current hit.
+    #[inline(always)]
+    fn light(&mut self, _index: usize, _event: LightEvent<'_>) {}
+    /// A child of `kind` and `weight` was not traced: it would be deeper than `max_depth`.
+    #[inline(always)]
+    fn cut_off(&mut self, _kind: RayKind, _weight: f32) {}
+    /// The ray begun last ends with radiance `total`.
+    #[inline(always)]
+    fn end_ray(&mut self, _total: Color) {}
+}
+
+/// The renderer's recorder: does nothing.
+impl Recorder for () {}
+
 /// The Whitted integrator over one scene.
 pub struct Whitted<'a> {
     pub scene: &'a Scene,
@@ -95,24 +179,57 @@ impl<'a> Whitted<'a> {
     }
 
     /// Radiance along `ray` at recursion `depth`.
+    #[inline]
     pub fn trace(&self, ray: &Ray, depth: u32, media: &MediumStack, stats: &mut RayStats) -> Color {
-        let scene = self.scene;
-        if depth > scene.settings.max_depth {
-            return Color::ZERO;
-        }
-        let Some(hit) = scene.intersect(ray, f32::INFINITY, &mut stats.traversal) else {
-            return scene.settings.background;
-        };
-        self.shade(ray, &hit, depth, media, stats)
+        self.trace_with(ray, depth, media, stats, &mut ())
     }
 
-    fn shade(
+    /// [`Whitted::trace`], telling `recorder` every step; `ray` is recorded as primary.
+    #[inline]
+    pub fn trace_with<R: Recorder>(
+        &self,
+        ray: &Ray,
+        depth: u32,
+        media: &MediumStack,
+        stats: &mut RayStats,
+        recorder: &mut R,
+    ) -> Color {
+        self.trace_ray(RayKind::Primary, 1.0, ray, depth, media, stats, recorder)
+    }
+
+    #[allow(clippy::too_many_arguments)] // kind and weight only feed the recorder
+    fn trace_ray<R: Recorder>(
+        &self,
+        kind: RayKind,
+        weight: f32,
+        ray: &Ray,
+        depth: u32,
+        media: &MediumStack,
+        stats: &mut RayStats,
+        rec: &mut R,
+    ) -> Color {
+        let scene = self.scene;
+        rec.begin_ray(kind, depth, ray, weight);
+        let color = if depth > scene.settings.max_depth {
+            Color::ZERO
+        } else {
+            match scene.intersect(ray, f32::INFINITY, &mut stats.traversal) {
+                None => scene.settings.background,
+                Some(hit) => self.shade(ray, &hit, depth, media, stats, rec),
+            }
+        };
+        rec.end_ray(color);
+        color
+    }
+
+    fn shade<R: Recorder>(
         &self,
         ray: &Ray,
         hit: &SurfaceInteraction,
         depth: u32,
         media: &MediumStack,
         stats: &mut RayStats,
+        rec: &mut R,
     ) -> Color {
         let scene = self.scene;
         let prim = &scene.primitives[hit.primitive as usize];
@@ -125,16 +242,20 @@ impl<'a> Whitted<'a> {
             (-hit.normal, -hit.shading_normal)
         };
         let o = m.pattern.color_at(hit.pattern_point, hit.normal);
+        rec.hit(hit, entering, media, o);
         let v = -ray.dir;
         let mut color = o * scene.settings.ambient * m.ambient;
+        rec.ambient(color);
 
         let p_out = offset_origin(hit.point, n_geo, scene.spawn_scale());
-        for light in &scene.lights {
+        for (index, light) in scene.lights.iter().enumerate() {
             let Some(ls) = light.sample(hit.point) else {
+                rec.light(index, LightEvent::AtLight);
                 continue;
             };
             // A light behind the geometric surface would only reach it through the solid.
             if n_geo.dot(ls.dir) <= 0.0 || n_shade.dot(ls.dir) <= 0.0 {
+                rec.light(index, LightEvent::Behind(ls));
                 continue;
             }
             stats.shadow += 1;
@@ -144,12 +265,25 @@ impl<'a> Whitted<'a> {
                 time: ray.time,
             };
             if scene.occluded(&shadow, ls.distance, &mut stats.traversal) {
+                let event = LightEvent::Blocked {
+                    light: ls,
+                    ray: &shadow,
+                };
+                rec.light(index, event);
                 continue;
             }
-            color += phong_light(m, o, n_shade, ls.dir, v, ls.intensity).total();
+            let terms = phong_light(m, o, n_shade, ls.dir, v, ls.intensity);
+            color += terms.total();
+            let event = LightEvent::Lit {
+                light: ls,
+                ray: &shadow,
+                terms,
+            };
+            rec.light(index, event);
         }
 
         let mut k_r = m.reflection;
+        let mut reflected = RayKind::Reflected;
         if m.transmission > 0.0 {
             let (n1, n2, inner) = media.cross(prim.object, m.ior, entering);
             match optics::refract(ray.dir, n_geo_or_shade(n_shade, n_geo, ray.dir), n1 / n2) {
@@ -160,10 +294,14 @@ impl<'a> Whitted<'a> {
                         dir,
                         time: ray.time,
                     };
-                    color += m.transmission * self.trace(&next, depth + 1, &inner, stats);
+                    let (kind, k_t) = (RayKind::Refracted, m.transmission);
+                    color += k_t * self.trace_ray(kind, k_t, &next, depth + 1, &inner, stats, rec);
                 }
-                Some(_) => {}                  // deeper than max_depth: black
-                None => k_r += m.transmission, // total internal reflection
+                Some(_) => rec.cut_off(RayKind::Refracted, m.transmission), // black
+                None => {
+                    k_r += m.transmission; // total internal reflection
+                    reflected = RayKind::TotalInternalReflection;
+                }
             }
         }
         if k_r > 0.0 && depth < scene.settings.max_depth {
@@ -177,7 +315,9 @@ impl<'a> Whitted<'a> {
                 dir,
                 time: ray.time,
             };
-            color += k_r * self.trace(&next, depth + 1, media, stats);
+            color += k_r * self.trace_ray(reflected, k_r, &next, depth + 1, media, stats, rec);
+        } else if k_r > 0.0 {
+            rec.cut_off(reflected, k_r);
         }
         color
     }

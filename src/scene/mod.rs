@@ -6,13 +6,14 @@ mod builtin;
 mod desc;
 
 pub use builtin::default_scene_toml;
-pub use desc::{ObjectDesc, RenderSettings, SceneDesc};
+pub use desc::{MeshObjectDesc, ObjectDesc, RenderSettings, SceneDesc};
 
 use crate::accel::{Accel, AccelKind, TraversalStats};
 use crate::camera::{Camera, CameraError};
-use crate::geometry::{Primitive, Shape, SurfaceInteraction};
+use crate::geometry::{Mesh, MeshError, MeshTriangle, Primitive, Shape, SurfaceInteraction};
 use crate::math::{Aabb, Ray};
 use crate::shading::{Light, Material};
+use std::sync::Arc;
 
 /// Why a [`SceneDesc`] cannot become a [`Scene`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -27,6 +28,12 @@ pub enum BuildError {
     },
     #[error("object {object} has non-finite bounds (a NaN or infinite coordinate)")]
     NonFinite { object: usize },
+    #[error("mesh {mesh}{} is invalid: {error}", name.as_deref().map(|n| format!(" `{n}`")).unwrap_or_default())]
+    InvalidMesh {
+        mesh: usize,
+        name: Option<String>,
+        error: MeshError,
+    },
     #[error("image of {width}x{height} pixels is too large")]
     ImageTooLarge { width: u32, height: u32 },
 }
@@ -34,22 +41,13 @@ pub enum BuildError {
 /// The largest coordinate magnitude among the bounded objects, the camera and the planes'
 /// points: rounding errors of hit points scale with it.
 fn spawn_scale(bounds: &Aabb, camera: &crate::camera::CameraDesc, planes: &[Primitive]) -> f32 {
-    let mut s = camera
-        .position
-        .abs()
-        .max_element()
-        .max(camera.look_at.abs().max_element());
+    let mut s = camera.position.abs().max_element().max(camera.look_at.abs().max_element());
     if !bounds.is_empty() {
-        s = s
-            .max(bounds.min.abs().max_element())
-            .max(bounds.max.abs().max_element());
+        s = s.max(bounds.min.abs().max_element()).max(bounds.max.abs().max_element());
     }
     for p in planes {
         if let Shape::Plane(plane) = &p.shape {
-            let point = p
-                .transform
-                .as_ref()
-                .map_or(plane.point, |t| t.point_to_world(plane.point));
+            let point = p.transform.as_ref().map_or(plane.point, |t| t.point_to_world(plane.point));
             s = s.max(point.abs().max_element());
         }
     }
@@ -58,6 +56,80 @@ fn spawn_scale(bounds: &Aabb, camera: &crate::camera::CameraDesc, planes: &[Prim
 
 /// Largest image the renderer allocates: 2^28 pixels (3 GiB of float RGB).
 pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// Expands each mesh object into one primitive per triangle, all with the object's id.
+/// A mesh's own materials are appended to `materials` once per distinct mesh.
+fn place_meshes(
+    meshes: Vec<MeshObjectDesc>,
+    materials: &mut Vec<Material>,
+    object_names: &mut Vec<Option<String>>,
+    out: &mut Vec<Primitive>,
+) -> Result<(), BuildError> {
+    // Per distinct mesh (by pointer): checked once, its materials' offset in the table.
+    let mut seen: Vec<(*const Mesh, u32)> = Vec::new();
+    for (k, obj) in meshes.into_iter().enumerate() {
+        let object = object_names.len() as u32;
+        if let Some(m) = obj.material.filter(|&m| m >= materials.len()) {
+            return Err(BuildError::MissingMaterial {
+                object: object as usize,
+                material: m,
+                count: materials.len(),
+            });
+        }
+        let key = Arc::as_ptr(&obj.mesh);
+        let base = match seen.iter().find(|s| s.0 == key) {
+            Some(&(_, base)) => base,
+            None => {
+                obj.mesh.check().map_err(|error| BuildError::InvalidMesh {
+                    mesh: k,
+                    name: obj.name.clone(),
+                    error,
+                })?;
+                let base = materials.len() as u32;
+                if obj.material.is_none() {
+                    if obj.mesh.materials.is_empty() {
+                        materials.push(Material::default());
+                    } else {
+                        materials.extend(obj.mesh.materials.iter().cloned());
+                    }
+                }
+                seen.push((key, base));
+                base
+            }
+        };
+        object_names.push(obj.name);
+        let transform = obj.transform.filter(|t| !t.is_identity());
+        let (mesh, placement) = match transform {
+            None => (obj.mesh, None),
+            Some(t) if obj.shared => (obj.mesh, Some(Arc::new(t))),
+            Some(t) => (Arc::new(obj.mesh.transformed(&t)), None),
+        };
+        out.reserve(mesh.triangles.len());
+        for i in 0..mesh.triangles.len() {
+            let material = match obj.material {
+                Some(m) => m as u32,
+                None => base + mesh.face_materials.get(i).copied().unwrap_or(0),
+            };
+            let prim = Primitive {
+                shape: Shape::MeshTriangle(MeshTriangle::new(
+                    mesh.clone(),
+                    i as u32,
+                    placement.clone(),
+                )),
+                transform: None,
+                material,
+                object,
+            };
+            if prim.bounds().is_some_and(|b| !b.is_finite()) {
+                return Err(BuildError::NonFinite {
+                    object: object as usize,
+                });
+            }
+            out.push(prim);
+        }
+    }
+    Ok(())
+}
 
 /// A scene ready to render. Primitives with bounds come first (`0..bounded`, the items of
 /// the accelerator); unbounded ones (planes) follow and are tested against every ray.
@@ -111,6 +183,8 @@ impl Scene {
                 None => unbounded.push(prim),
             }
         }
+        let mut materials = desc.materials;
+        place_meshes(desc.meshes, &mut materials, &mut object_names, &mut bounded)?;
         let bounds: Vec<Aabb> = bounded.iter().filter_map(Primitive::bounds).collect();
         let accel = Accel::build(desc.render.accel, &bounds);
         let n_bounded = bounded.len();
@@ -120,7 +194,7 @@ impl Scene {
         Ok(Scene {
             settings: desc.render,
             camera,
-            materials: desc.materials,
+            materials,
             lights: desc.lights,
             primitives: bounded,
             object_names,
