@@ -4,6 +4,7 @@
 
 pub mod aov;
 pub mod explain;
+pub mod fast;
 pub mod film;
 pub mod integrator;
 pub mod renderer;

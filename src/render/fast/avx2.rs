@@ -1,0 +1,272 @@
+//! Stage 7 (fast path) — the AVX2 lanes: one `__m256` per [`Lanes`] value.
+//!
+//! Only reached through [`render_strip_avx2`], which is compiled with AVX2 and FMA enabled
+//! and called only after `is_x86_feature_detected!` said both are there; every method is
+//! `#[inline(always)]` so that it is compiled inside that function. FMA is enabled for the
+//! compiler's benefit but never used explicitly: the fast path must round as the scalar
+//! reference does.
+
+#![cfg(target_arch = "x86_64")]
+
+use super::lanes::{Lanes, Mask, N};
+use std::arch::x86_64::*;
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+#[derive(Clone, Copy)]
+pub struct Avx2(__m256);
+
+#[derive(Clone, Copy)]
+pub struct Avx2Mask(__m256);
+
+// SAFETY (for every `unsafe` block in this file): these values exist only inside functions
+// running after AVX2 was detected at run time (see `render_strip_avx2`), so the AVX/AVX2
+// intrinsics are supported by the CPU; none of them touches memory except the unaligned
+// loads and stores of `[f32; 8]` arrays, which are valid for 32 bytes.
+
+impl BitAnd for Avx2Mask {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2Mask(unsafe { _mm256_and_ps(self.0, o.0) })
+    }
+}
+
+impl BitOr for Avx2Mask {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2Mask(unsafe { _mm256_or_ps(self.0, o.0) })
+    }
+}
+
+impl Not for Avx2Mask {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2Mask(unsafe { _mm256_xor_ps(self.0, _mm256_castsi256_ps(_mm256_set1_epi32(-1))) })
+    }
+}
+
+impl Mask for Avx2Mask {
+    #[inline(always)]
+    fn bits(self) -> u32 {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        unsafe { _mm256_movemask_ps(self.0) as u32 }
+    }
+    #[inline(always)]
+    fn from_bits(bits: u32) -> Self {
+        // SAFETY: AVX2 detected before any Avx2 value exists (file comment).
+        unsafe {
+            let lane_bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+            let b = _mm256_and_si256(_mm256_set1_epi32(bits as i32), lane_bit);
+            Avx2Mask(_mm256_castsi256_ps(_mm256_cmpeq_epi32(b, lane_bit)))
+        }
+    }
+    #[inline(always)]
+    fn and_not(self, other: Self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2Mask(unsafe { _mm256_andnot_ps(other.0, self.0) })
+    }
+}
+
+macro_rules! avx_op {
+    ($tr:ident, $f:ident, $intr:ident) => {
+        impl $tr for Avx2 {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                // SAFETY: AVX detected before any Avx2 value exists (file comment).
+                Avx2(unsafe { $intr(self.0, o.0) })
+            }
+        }
+    };
+}
+avx_op!(Add, add, _mm256_add_ps);
+avx_op!(Sub, sub, _mm256_sub_ps);
+avx_op!(Mul, mul, _mm256_mul_ps);
+avx_op!(Div, div, _mm256_div_ps);
+
+impl Neg for Avx2 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2(unsafe { _mm256_xor_ps(self.0, _mm256_set1_ps(-0.0)) })
+    }
+}
+
+macro_rules! avx_cmp {
+    ($f:ident, $pred:ident) => {
+        #[inline(always)]
+        fn $f(self, o: Self) -> Avx2Mask {
+            // SAFETY: AVX detected before any Avx2 value exists (file comment).
+            Avx2Mask(unsafe { _mm256_cmp_ps::<$pred>(self.0, o.0) })
+        }
+    };
+}
+
+impl Lanes for Avx2 {
+    type Mask = Avx2Mask;
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2(unsafe { _mm256_set1_ps(v) })
+    }
+    #[inline(always)]
+    fn from_array(a: [f32; N]) -> Self {
+        // SAFETY: AVX detected (file comment); `a` is 32 readable bytes.
+        Avx2(unsafe { _mm256_loadu_ps(a.as_ptr()) })
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f32; N] {
+        let mut a = [0.0; N];
+        // SAFETY: AVX detected (file comment); `a` is 32 writable bytes.
+        unsafe { _mm256_storeu_ps(a.as_mut_ptr(), self.0) };
+        a
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2(unsafe { _mm256_sqrt_ps(self.0) })
+    }
+    #[inline(always)]
+    fn floor(self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2(unsafe { _mm256_floor_ps(self.0) })
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2(unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), self.0) })
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        // `minps` returns the second operand unless the first is smaller: glam's min.
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2(unsafe { _mm256_min_ps(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2(unsafe { _mm256_max_ps(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        unsafe {
+            let s = _mm256_set1_ps(-0.0);
+            Avx2(_mm256_or_ps(
+                _mm256_andnot_ps(s, self.0),
+                _mm256_and_ps(s, sign.0),
+            ))
+        }
+    }
+    avx_cmp!(lt, _CMP_LT_OQ);
+    avx_cmp!(le, _CMP_LE_OQ);
+    avx_cmp!(gt, _CMP_GT_OQ);
+    avx_cmp!(ge, _CMP_GE_OQ);
+    avx_cmp!(ne, _CMP_NEQ_UQ);
+    #[inline(always)]
+    fn select(m: Avx2Mask, a: Self, b: Self) -> Self {
+        // SAFETY: AVX detected before any Avx2 value exists (file comment).
+        Avx2(unsafe { _mm256_blendv_ps(b.0, a.0, m.0) })
+    }
+    #[inline(always)]
+    fn step_ulps(self, n: Self) -> Self {
+        // SAFETY: AVX2 detected before any Avx2 value exists (file comment).
+        unsafe {
+            // `(256 · n) as i32`: |n| ≤ 1, so truncation never saturates.
+            let o = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_set1_ps(256.0), n.0));
+            let bits = _mm256_castps_si256(self.0);
+            let up = _mm256_add_epi32(bits, o);
+            let down = _mm256_sub_epi32(bits, o);
+            let negative = _mm256_cmp_ps::<_CMP_LT_OQ>(self.0, _mm256_setzero_ps());
+            Avx2(_mm256_blendv_ps(
+                _mm256_castsi256_ps(up),
+                _mm256_castsi256_ps(down),
+                negative,
+            ))
+        }
+    }
+}
+
+/// Whether this CPU can run the AVX2 path.
+pub fn available() -> bool {
+    is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+}
+
+/// [`super::kernels::render_strip`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA ([`available`]).
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn render_strip_avx2(
+    job: &super::kernels::StripJob,
+    ws: &mut super::kernels::Workspace,
+    out: &mut [crate::math::Color],
+) -> crate::render::RayStats {
+    super::kernels::render_strip::<Avx2>(job, ws, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::fast::lanes::Portable;
+
+    /// Runs `f` on the AVX2 and portable lanes and compares the bits.
+    #[test]
+    fn every_op_matches_the_portable_lanes() {
+        if !available() {
+            eprintln!("note: no AVX2 here, AVX2 lanes not tested");
+            return;
+        }
+        #[target_feature(enable = "avx2,fma")]
+        fn check() {
+            let a = [0.5, -1.25, 3.0, f32::INFINITY, -0.0, 1e-30, 7.5, -2.5];
+            let b = [2.0, -1.25, -3.5, 1.0, 0.0, 4.0, -7.5, 0.25];
+            let (pa, pb) = (Portable(a), Portable(b));
+            let (xa, xb) = (Avx2::from_array(a), Avx2::from_array(b));
+            let bits = |v: [f32; 8]| v.map(f32::to_bits);
+            let same = |p: Portable, x: Avx2| assert_eq!(bits(p.0), bits(x.to_array()));
+            same(pa + pb, xa + xb);
+            same(pa - pb, xa - xb);
+            same(pa * pb, xa * xb);
+            same(pa / pb, xa / xb);
+            same(-pa, -xa);
+            same(pa.abs().sqrt(), xa.abs().sqrt());
+            same(pa.floor(), xa.floor());
+            same(pa.min(pb), xa.min(xb));
+            same(pa.max(pb), xa.max(xb));
+            same(pa.copysign(pb), xa.copysign(xb));
+            same(
+                pa.step_ulps(Portable::splat(0.7)),
+                xa.step_ulps(Avx2::splat(0.7)),
+            );
+            same(
+                pa.step_ulps(Portable::splat(-0.3)),
+                xa.step_ulps(Avx2::splat(-0.3)),
+            );
+            assert_eq!(pa.lt(pb).bits(), xa.lt(xb).bits());
+            assert_eq!(pa.le(pb).bits(), xa.le(xb).bits());
+            assert_eq!(pa.gt(pb).bits(), xa.gt(xb).bits());
+            assert_eq!(pa.ge(pb).bits(), xa.ge(xb).bits());
+            assert_eq!(pa.ne(pb).bits(), xa.ne(xb).bits());
+            let m = Avx2Mask::from_bits(0b1010_0110);
+            assert_eq!(m.bits(), 0b1010_0110);
+            assert_eq!((!m).bits(), 0b0101_1001);
+            same(
+                Portable::select(
+                    crate::render::fast::lanes::PortableMask(0b1010_0110),
+                    pa,
+                    pb,
+                ),
+                Avx2::select(m, xa, xb),
+            );
+        }
+        // SAFETY: AVX2 and FMA were detected just above.
+        unsafe { check() }
+    }
+}

@@ -1,0 +1,1019 @@
+//! Stage 2–6 (fast path) — the Whitted recursion as a wavefront over eight-lane chunks.
+//!
+//! A strip of tiles is rendered tile by tile. Each tile's primary rays are made eight at a
+//! time and traced at once; every chunk is intersected, shaded, and its shadow rays traced,
+//! in [`Lanes`]; reflected and refracted rays are appended to the next depth's batch (SoA,
+//! reused across tiles and frames: no allocation per ray) with their weight `Π k` and
+//! pixel, and traced as chunks of their own once the depth is done. Each pixel gathers
+//! `Σ (Π k) · I_local` over its ray tree: the reference's `I = I_local + k·I_child`
+//! expanded, so the two differ by float rounding only.
+//!
+//! Every kernel repeats the scalar code's arithmetic in the same order (the formulas are
+//! those of `geometry/*.rs`, `shading/*.rs` and `render/integrator.rs`), so hit decisions
+//! are bit-identical; the tests compare whole frames against `render`.
+
+use super::compiled::{Columns, Compiled, FastShape, Placement};
+use super::lanes::{Lanes, Mask, N, V3, offset_origin};
+use super::{CameraFrame, View};
+use crate::geometry::ShapeHit;
+use crate::math::{Color, Ray, Vec3};
+use crate::render::{MediumStack, RayStats};
+use crate::scene::Scene;
+use crate::shading::{Falloff, Light, Material, Pattern, PatternKind};
+
+/// Tile width in pixels: 32 × [`super::STRIP_ROWS`] primary rays per wavefront.
+pub const TILE_W: u32 = 32;
+
+/// What a strip needs to know about the frame; shared by all strips.
+pub struct StripJob<'a> {
+    pub scene: &'a Scene,
+    pub compiled: &'a Compiled,
+    pub camera: &'a CameraFrame,
+    pub width: u32,
+    /// First row of the strip, and one past its last.
+    pub y0: u32,
+    pub y1: u32,
+    /// Sample offset inside every pixel (0.5, 0.5: the centre, as `render` at 1 spp).
+    pub jitter: (f32, f32),
+    pub view: View,
+}
+
+/// The rays of one depth, structure of arrays. `pixel` indexes the strip's output.
+#[derive(Default)]
+struct RayBatch {
+    ox: Vec<f32>,
+    oy: Vec<f32>,
+    oz: Vec<f32>,
+    dx: Vec<f32>,
+    dy: Vec<f32>,
+    dz: Vec<f32>,
+    weight: Vec<f32>,
+    pixel: Vec<u32>,
+    media: Vec<u32>,
+}
+
+impl RayBatch {
+    fn len(&self) -> usize {
+        self.pixel.len()
+    }
+
+    fn clear(&mut self) {
+        self.ox.clear();
+        self.oy.clear();
+        self.oz.clear();
+        self.dx.clear();
+        self.dy.clear();
+        self.dz.clear();
+        self.weight.clear();
+        self.pixel.clear();
+        self.media.clear();
+    }
+
+    #[inline(always)]
+    fn push(&mut self, o: Vec3, d: Vec3, weight: f32, pixel: u32, media: u32) {
+        self.ox.push(o.x);
+        self.oy.push(o.y);
+        self.oz.push(o.z);
+        self.dx.push(d.x);
+        self.dy.push(d.y);
+        self.dz.push(d.z);
+        self.weight.push(weight);
+        self.pixel.push(pixel);
+        self.media.push(media);
+    }
+
+    /// Chunk `c` (lanes `8c..8c+8`), with lanes past the end repeating the first ray.
+    #[inline(always)]
+    fn chunk<L: Lanes>(&self, c: usize) -> Chunk<L> {
+        let start = c * N;
+        let n = (self.len() - start).min(N);
+        let get = |v: &[f32]| -> L {
+            let mut a = [v[start]; N];
+            a[..n].copy_from_slice(&v[start..start + n]);
+            L::from_array(a)
+        };
+        let mut pixel = [0u32; N];
+        let mut media = [0u32; N];
+        pixel[..n].copy_from_slice(&self.pixel[start..start + n]);
+        media[..n].copy_from_slice(&self.media[start..start + n]);
+        Chunk {
+            o: V3::new(get(&self.ox), get(&self.oy), get(&self.oz)),
+            d: V3::new(get(&self.dx), get(&self.dy), get(&self.dz)),
+            weight: get(&self.weight),
+            pixel,
+            media,
+            valid: L::Mask::from_bits((1 << n) - 1),
+        }
+    }
+}
+
+/// Per-thread scratch space, kept between tiles and frames.
+#[derive(Default)]
+pub struct Workspace {
+    current: RayBatch,
+    next: RayBatch,
+    /// Index-of-refraction stacks the batch's rays carry; 0 is air.
+    media: Vec<MediumStack>,
+}
+
+/// Eight rays of one depth.
+struct Chunk<L: Lanes> {
+    o: V3<L>,
+    d: V3<L>,
+    weight: L,
+    pixel: [u32; N],
+    media: [u32; N],
+    valid: L::Mask,
+}
+
+/// The closest hits of a chunk: `t` (infinite for a miss) and which primitive.
+struct Hits<L: Lanes> {
+    t: L,
+    prim: [u32; N],
+    part: [u32; N],
+    uv: [(f32, f32); N],
+    mask: L::Mask,
+}
+
+/// Surface data at the hits, world space (`SurfaceInteraction`, in lanes).
+struct Surfaces<L: Lanes> {
+    point: V3<L>,
+    normal: V3<L>,
+    shading_normal: V3<L>,
+    pattern_point: V3<L>,
+    /// Where shadow rays start (meshes lift it; elsewhere the point).
+    shadow_point: V3<L>,
+    /// Vertex colour (white but on meshes).
+    tint: V3<L>,
+    uv: [glam::Vec2; N],
+}
+
+#[inline(always)]
+fn v3_lanes<L: Lanes>(a: &[Vec3; N]) -> V3<L> {
+    V3::new(
+        L::from_array(a.map(|v| v.x)),
+        L::from_array(a.map(|v| v.y)),
+        L::from_array(a.map(|v| v.z)),
+    )
+}
+
+#[inline(always)]
+fn lanes_of(mask: u32) -> impl Iterator<Item = usize> {
+    (0..N).filter(move |i| mask >> i & 1 != 0)
+}
+
+#[inline(always)]
+fn ray_of<L: Lanes>(o: &V3<L>, d: &V3<L>, i: usize) -> Ray {
+    Ray::new(o.lane(i), d.lane(i))
+}
+
+// ---- shape kernels: `geometry/*.rs` `intersect` and `surface`, eight rays at a time ----
+
+/// `Sphere::intersect`: the nearest root in `(0, t_max)`, or infinity.
+#[inline(always)]
+fn sphere_t<L: Lanes>(o: V3<L>, d: V3<L>, a: L, center: Vec3, radius: f32, t_max: L) -> L {
+    let r2 = L::splat(radius * radius);
+    let f = o - V3::splat(center);
+    let b = f.dot(d);
+    let c = f.dot(f) - r2;
+    let l = f - d.scale(b / a);
+    let disc = a * (r2 - l.dot(l));
+    let q = -(b + disc.sqrt().copysign(b));
+    let (t0, t1) = (q / a, c / q);
+    let ordered = t0.le(t1);
+    let lo = L::select(ordered, t0, t1);
+    let hi = L::select(ordered, t1, t0);
+    let t = nearest_root(lo, hi, t_max);
+    L::select(disc.gt(L::zero()), t, L::splat(f32::INFINITY))
+}
+
+/// `geometry::nearest_root`, infinity for none.
+#[inline(always)]
+fn nearest_root<L: Lanes>(t0: L, t1: L, t_max: L) -> L {
+    let zero = L::zero();
+    let ok0 = t0.gt(zero) & t0.lt(t_max);
+    let ok1 = t1.gt(zero) & t1.lt(t_max);
+    L::select(ok0, t0, L::select(ok1, t1, L::splat(f32::INFINITY)))
+}
+
+#[inline(always)]
+fn plane_t<L: Lanes>(o: V3<L>, d: V3<L>, point: Vec3, normal: Vec3, t_max: L) -> L {
+    let n = V3::splat(normal);
+    let denom = d.dot(n);
+    let t = (V3::splat(point) - o).dot(n) / denom;
+    let ok = denom.ne(L::zero()) & t.gt(L::zero()) & t.lt(t_max);
+    L::select(ok, t, L::splat(f32::INFINITY))
+}
+
+/// `x·c0 + y·c1 + z·c2`, glam's order; plus `c3` for points.
+#[inline(always)]
+fn apply<L: Lanes>(m: &Columns, v: V3<L>, point: bool) -> V3<L> {
+    let [c0, c1, c2, c3] = m.c;
+    let r = V3::splat(c0).scale(v.x) + V3::splat(c1).scale(v.y) + V3::splat(c2).scale(v.z);
+    if point { r + V3::splat(c3) } else { r }
+}
+
+#[inline(always)]
+fn to_object<L: Lanes>(p: &Option<Placement>, o: V3<L>, d: V3<L>) -> (V3<L>, V3<L>) {
+    match p {
+        None => (o, d),
+        Some(p) => (
+            apply(&p.object_from_world, o, true),
+            apply(&p.object_from_world, d, false),
+        ),
+    }
+}
+
+#[inline(always)]
+fn cuboid_t<L: Lanes>(o: V3<L>, d: V3<L>, min: Vec3, max: Vec3, t_max: L) -> L {
+    let one = L::splat(1.0);
+    let inv = V3::new(one / d.x, one / d.y, one / d.z);
+    let ta = (V3::splat(min) - o) * inv;
+    let tb = (V3::splat(max) - o) * inv;
+    let t0 = ta.x.min(tb.x).max(ta.y.min(tb.y)).max(ta.z.min(tb.z));
+    let t1 = ta.x.max(tb.x).min(ta.y.max(tb.y)).min(ta.z.max(tb.z));
+    L::select(
+        t0.gt(t1),
+        L::splat(f32::INFINITY),
+        nearest_root(t0, t1, t_max),
+    )
+}
+
+const SIDE: f32 = 0.0;
+const BASE_CAP: f32 = 1.0;
+const TOP_CAP: f32 = 2.0;
+
+/// `Cylinder::intersect`: `(t, part)`, infinity for none.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn cylinder_t<L: Lanes>(
+    o: V3<L>,
+    d: V3<L>,
+    base: Vec3,
+    axis: Vec3,
+    radius: f32,
+    height: f32,
+    capped: bool,
+    t_max: L,
+) -> (L, L) {
+    let zero = L::zero();
+    let inf = L::splat(f32::INFINITY);
+    let ax = V3::splat(axis);
+    let r2 = L::splat(radius * radius);
+    let h = L::splat(height);
+    let q = o - V3::splat(base);
+    let (qa, da) = (q.dot(ax), d.dot(ax));
+    let q_perp = q - ax.scale(qa);
+    let d_perp = d - ax.scale(da);
+    let a = d_perp.dot(d_perp);
+    let b = d_perp.dot(q_perp);
+    let c = q_perp.dot(q_perp) - r2;
+    // `solve_quadratic_half_b`
+    let disc = b * b - a * c;
+    let solvable = disc.gt(zero) & a.ne(zero);
+    let sq = disc.sqrt();
+    let qq = -(b + sq.copysign(b));
+    let (t0, t1) = (qq / a, c / qq);
+    let ordered = t0.le(t1);
+    let lo = L::select(ordered, t0, t1);
+    let hi = L::select(ordered, t1, t0);
+    let on_side = |t: L| {
+        let s = qa + t * da;
+        t.gt(zero) & t.lt(t_max) & s.ge(zero) & s.le(h)
+    };
+    let ok_lo = solvable & on_side(lo);
+    let ok_hi = solvable & on_side(hi);
+    let mut best = L::select(ok_lo, lo, L::select(ok_hi, hi, t_max));
+    let mut found = ok_lo | ok_hi;
+    let mut part = L::splat(SIDE);
+    if capped {
+        let moving = da.ne(zero);
+        for (s, id) in [(0.0, BASE_CAP), (height, TOP_CAP)] {
+            let t = (L::splat(s) - qa) / da;
+            let r = q_perp + d_perp.scale(t);
+            let hit = moving & t.gt(zero) & t.lt(best) & r.dot(r).le(r2);
+            best = L::select(hit, t, best);
+            part = L::select(hit, L::splat(id), part);
+            found = found | hit;
+        }
+    }
+    (L::select(found, best, inf), part)
+}
+
+// ---- queries over the whole scene ----
+
+/// The closest hit of each valid lane.
+#[inline(always)]
+fn closest<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats) -> Hits<L> {
+    let scene = job.scene;
+    let inf = L::splat(f32::INFINITY);
+    let mut part = [0u32; N];
+    let mut uv = [(0.0, 0.0); N];
+    if !job.compiled.brute_force {
+        // A large scene: the accelerator, lane by lane, with the scene's own query.
+        let mut t = [f32::INFINITY; N];
+        let mut prim = [u32::MAX; N];
+        for i in lanes_of(c.valid.bits()) {
+            let ray = ray_of(&c.o, &c.d, i);
+            let prims = &scene.primitives;
+            let mut best: Option<(u32, ShapeHit)> = None;
+            let tt =
+                scene
+                    .accel()
+                    .closest(&ray, f32::INFINITY, &mut stats.traversal, |k, t_max| {
+                        let hit = prims[k as usize].intersect(&ray, t_max)?;
+                        best = Some((k, hit));
+                        Some(hit.t)
+                    });
+            let mut t_max = tt;
+            for &k in &job.compiled.unbounded {
+                stats.traversal.primitive_tests += 1;
+                if let Some(hit) = prims[k as usize].intersect(&ray, t_max) {
+                    t_max = hit.t;
+                    best = Some((k, hit));
+                }
+            }
+            if let Some((k, hit)) = best {
+                t[i] = hit.t;
+                prim[i] = k;
+                part[i] = hit.part;
+                uv[i] = (hit.u, hit.v);
+            }
+        }
+        let t = L::from_array(t);
+        return Hits {
+            t,
+            prim,
+            part,
+            uv,
+            mask: t.lt(inf) & c.valid,
+        };
+    }
+    let (o, d) = (c.o, c.d);
+    let a = d.dot(d);
+    let mut t = inf;
+    let mut id = L::splat(-1.0);
+    let mut parts = L::zero();
+    let n_valid = c.valid.bits().count_ones() as u64;
+    stats.traversal.primitive_tests += n_valid * job.compiled.shapes.len() as u64;
+    for (k, shape) in job.compiled.shapes.iter().enumerate() {
+        let kf = L::splat(k as f32);
+        match *shape {
+            FastShape::Sphere { center, radius } => {
+                let tt = sphere_t(o, d, a, center, radius, inf);
+                let m = tt.lt(t);
+                t = L::select(m, tt, t);
+                id = L::select(m, kf, id);
+            }
+            FastShape::Plane { point, normal } => {
+                let tt = plane_t(o, d, point, normal, inf);
+                let m = tt.lt(t);
+                t = L::select(m, tt, t);
+                id = L::select(m, kf, id);
+            }
+            FastShape::Cuboid {
+                min,
+                max,
+                placement,
+            } => {
+                let (lo, ld) = to_object(&placement, o, d);
+                let tt = cuboid_t(lo, ld, min, max, inf);
+                let m = tt.lt(t);
+                t = L::select(m, tt, t);
+                id = L::select(m, kf, id);
+            }
+            FastShape::Cylinder {
+                base,
+                axis,
+                radius,
+                height,
+                capped,
+            } => {
+                let (tt, pp) = cylinder_t(o, d, base, axis, radius, height, capped, inf);
+                let m = tt.lt(t);
+                t = L::select(m, tt, t);
+                id = L::select(m, kf, id);
+                parts = L::select(m, pp, parts);
+            }
+            FastShape::Scalar => {
+                let prim = &scene.primitives[k];
+                let mut ta = t.to_array();
+                let mut ida = id.to_array();
+                let mut pa = parts.to_array();
+                for i in lanes_of(c.valid.bits()) {
+                    if let Some(h) = prim.intersect(&ray_of(&o, &d, i), ta[i]) {
+                        ta[i] = h.t;
+                        ida[i] = k as f32;
+                        pa[i] = h.part as f32;
+                        uv[i] = (h.u, h.v);
+                    }
+                }
+                t = L::from_array(ta);
+                id = L::from_array(ida);
+                parts = L::from_array(pa);
+            }
+        }
+    }
+    let ida = id.to_array();
+    let pa = parts.to_array();
+    let mut prim = [u32::MAX; N];
+    for i in 0..N {
+        if ida[i] >= 0.0 {
+            prim[i] = ida[i] as u32;
+            part[i] = pa[i] as u32;
+        }
+    }
+    Hits {
+        t,
+        prim,
+        part,
+        uv,
+        mask: t.lt(inf) & c.valid,
+    }
+}
+
+/// Which `active` lanes are blocked before `t_max` (`Scene::occluded`).
+#[inline(always)]
+fn occluded<L: Lanes>(
+    job: &StripJob,
+    o: V3<L>,
+    d: V3<L>,
+    t_max: L,
+    active: L::Mask,
+    stats: &mut RayStats,
+) -> L::Mask {
+    let scene = job.scene;
+    let inf = L::splat(f32::INFINITY);
+    if !job.compiled.brute_force {
+        let tm = t_max.to_array();
+        let mut bits = 0u32;
+        for i in lanes_of(active.bits()) {
+            if scene.occluded(&ray_of(&o, &d, i), tm[i], &mut stats.traversal) {
+                bits |= 1 << i;
+            }
+        }
+        return L::Mask::from_bits(bits);
+    }
+    let a = d.dot(d);
+    let mut blocked = L::Mask::from_bits(0);
+    let n_active = active.bits().count_ones() as u64;
+    for (k, shape) in job.compiled.shapes.iter().enumerate() {
+        stats.traversal.primitive_tests += n_active;
+        let hit = match *shape {
+            FastShape::Sphere { center, radius } => {
+                sphere_t(o, d, a, center, radius, t_max).lt(inf)
+            }
+            FastShape::Plane { point, normal } => plane_t(o, d, point, normal, t_max).lt(inf),
+            FastShape::Cuboid {
+                min,
+                max,
+                placement,
+            } => {
+                let (lo, ld) = to_object(&placement, o, d);
+                cuboid_t(lo, ld, min, max, t_max).lt(inf)
+            }
+            FastShape::Cylinder {
+                base,
+                axis,
+                radius,
+                height,
+                capped,
+            } => cylinder_t(o, d, base, axis, radius, height, capped, t_max)
+                .0
+                .lt(inf),
+            FastShape::Scalar => {
+                let prim = &scene.primitives[k];
+                let tm = t_max.to_array();
+                let mut bits = 0u32;
+                for i in lanes_of(active.and_not(blocked).bits()) {
+                    if prim.intersect(&ray_of(&o, &d, i), tm[i]).is_some() {
+                        bits |= 1 << i;
+                    }
+                }
+                L::Mask::from_bits(bits)
+            }
+        };
+        blocked = blocked | (hit & active);
+        if !active.and_not(blocked).any() {
+            break; // every shadow ray of the chunk is blocked: any-hit is done
+        }
+    }
+    blocked
+}
+
+// ---- surfaces and materials ----
+
+/// Surface data of the lanes in `m`, all hitting primitive `k` (`Primitive::interaction`).
+#[inline(always)]
+fn surface_of<L: Lanes>(
+    job: &StripJob,
+    c: &Chunk<L>,
+    hits: &Hits<L>,
+    k: u32,
+    m: L::Mask,
+    s: &mut Surfaces<L>,
+) {
+    let (o, d, t) = (c.o, c.d, hits.t);
+    let merge = |s: &mut Surfaces<L>, p: V3<L>, n: V3<L>, pp: V3<L>| {
+        s.point = V3::select(m, p, s.point);
+        s.normal = V3::select(m, n, s.normal);
+        s.shading_normal = V3::select(m, n, s.shading_normal);
+        s.pattern_point = V3::select(m, pp, s.pattern_point);
+        s.shadow_point = V3::select(m, p, s.shadow_point);
+    };
+    let shape = if job.compiled.brute_force {
+        job.compiled.shapes[k as usize]
+    } else {
+        FastShape::Scalar
+    };
+    match shape {
+        FastShape::Sphere { center, radius } => {
+            let c = V3::splat(center);
+            let p = (o + d.scale(t)) - c;
+            let n = p.div(p.dot(p).sqrt());
+            let point = c + n.scale(L::splat(radius));
+            merge(s, point, n, point);
+        }
+        FastShape::Plane { point, normal } => {
+            let nn = V3::splat(normal);
+            let p = o + d.scale(t);
+            let p = p - nn.scale((p - V3::splat(point)).dot(nn));
+            merge(s, p, nn, p);
+        }
+        FastShape::Cuboid {
+            min,
+            max,
+            placement,
+        } => {
+            let (lo, ld) = to_object(&placement, o, d);
+            let p = lo + ld.scale(t);
+            // `Cuboid::surface`: the face the point is closest to, relative to the size.
+            let size = max - min;
+            let pc = [p.x, p.y, p.z];
+            let mut best = L::splat(f32::INFINITY);
+            let mut face = L::zero();
+            for axis in 0..3 {
+                let sz = L::splat(size[axis]);
+                let to_min = (pc[axis] - L::splat(min[axis])).abs() / sz;
+                let to_max = (pc[axis] - L::splat(max[axis])).abs() / sz;
+                let m0 = to_min.lt(best);
+                best = L::select(m0, to_min, best);
+                face = L::select(m0, L::splat(2.0 * axis as f32), face);
+                let m1 = to_max.lt(best);
+                best = L::select(m1, to_max, best);
+                face = L::select(m1, L::splat(2.0 * axis as f32 + 1.0), face);
+            }
+            let mut pn = [p.x, p.y, p.z];
+            let mut nn = [L::zero(); 3];
+            for axis in 0..3 {
+                let lo_face = L::splat(2.0 * axis as f32);
+                let is_min = face.ge(lo_face - L::splat(0.5)) & face.lt(lo_face + L::splat(0.5));
+                let is_max = face.ge(lo_face + L::splat(0.5)) & face.lt(lo_face + L::splat(1.5));
+                pn[axis] = L::select(is_min, L::splat(min[axis]), pn[axis]);
+                pn[axis] = L::select(is_max, L::splat(max[axis]), pn[axis]);
+                nn[axis] = L::select(is_min, L::splat(-1.0), nn[axis]);
+                nn[axis] = L::select(is_max, L::splat(1.0), nn[axis]);
+            }
+            let p = V3::new(pn[0], pn[1], pn[2]);
+            let n = V3::new(nn[0], nn[1], nn[2]);
+            match placement {
+                None => merge(s, p, n, p),
+                Some(pl) => {
+                    let wp = apply(&pl.world_from_object, p, true);
+                    let wn = apply(&pl.normal_to_world, n, false).normalize();
+                    merge(s, wp, wn, p);
+                }
+            }
+        }
+        FastShape::Cylinder {
+            base,
+            axis,
+            radius,
+            height,
+            ..
+        } => {
+            let b = V3::splat(base);
+            let ax = V3::splat(axis);
+            let p = (o + d.scale(t)) - b;
+            let sa = p.dot(ax);
+            let radial = (p - ax.scale(sa)).normalize_or_zero();
+            let side_p = (b + ax.scale(sa)) + radial.scale(L::splat(radius));
+            let base_p = b + (p - ax.scale(sa));
+            let top_p = base_p + ax.scale(L::splat(height));
+            let part = L::from_array(hits.part.map(|p| p as f32));
+            let is_side = part.lt(L::splat(0.5));
+            let is_top = part.gt(L::splat(1.5));
+            let point = V3::select(is_side, side_p, V3::select(is_top, top_p, base_p));
+            let n = V3::select(is_side, radial, V3::select(is_top, ax, -ax));
+            merge(s, point, n, point);
+        }
+        FastShape::Scalar => {
+            let mut p = s.point.to_arrays();
+            let mut n = s.normal.to_arrays();
+            let mut sn = s.shading_normal.to_arrays();
+            let mut pp = s.pattern_point.to_arrays();
+            let mut sp = s.shadow_point.to_arrays();
+            let mut tint = s.tint.to_arrays();
+            let prim = &job.scene.primitives[k as usize];
+            let ta = t.to_array();
+            for i in lanes_of(m.bits()) {
+                let hit = ShapeHit {
+                    t: ta[i],
+                    u: hits.uv[i].0,
+                    v: hits.uv[i].1,
+                    part: hits.part[i],
+                };
+                let si = prim.interaction(&ray_of(&o, &d, i), &hit, k);
+                for a in 0..3 {
+                    p[a][i] = si.point[a];
+                    n[a][i] = si.normal[a];
+                    sn[a][i] = si.shading_normal[a];
+                    pp[a][i] = si.pattern_point[a];
+                    sp[a][i] = si.shadow_point[a];
+                    tint[a][i] = si.color[a];
+                }
+                s.uv[i] = si.uv;
+            }
+            s.point = V3::from_arrays(&p);
+            s.normal = V3::from_arrays(&n);
+            s.shading_normal = V3::from_arrays(&sn);
+            s.pattern_point = V3::from_arrays(&pp);
+            s.shadow_point = V3::from_arrays(&sp);
+            s.tint = V3::from_arrays(&tint);
+        }
+    }
+}
+
+/// `Pattern::color_at` at `p` with normal `n`.
+#[inline(always)]
+fn pattern_color<L: Lanes>(pat: &Pattern, p: V3<L>, n: V3<L>) -> V3<L> {
+    let [c0, c1] = pat.colors;
+    if matches!(pat.kind, PatternKind::Solid | PatternKind::Texture) {
+        return V3::splat(c0);
+    }
+    let size = L::splat(pat.size);
+    let q = (p - n.scale(L::splat(pat.size * 1e-4))).div(size);
+    // `cell.rem_euclid(2.0) >= 1.0` for the whole numbers these cells are.
+    let pick = |cell: L| {
+        let two = L::splat(2.0);
+        let r = cell - two * (cell / two).floor();
+        V3::select(r.ge(L::splat(1.0)), V3::splat(c1), V3::splat(c0))
+    };
+    match pat.kind {
+        PatternKind::Checker => pick(q.x.floor() + q.y.floor() + q.z.floor()),
+        PatternKind::Stripes => pick(q.x.floor()),
+        PatternKind::Rings => pick((q.x * q.x + q.z * q.z).sqrt().floor()),
+        PatternKind::Gradient => {
+            let f = q.x - q.x.floor();
+            let one = L::splat(1.0);
+            V3::splat(c0).scale(one - f) + V3::splat(c1).scale(f)
+        }
+        PatternKind::Solid | PatternKind::Texture => V3::splat(c0),
+    }
+}
+
+/// The material's numbers per lane.
+struct MaterialLanes<L: Lanes> {
+    color: V3<L>,
+    ambient: L,
+    diffuse: L,
+    specular: L,
+    shininess: L,
+    reflection: L,
+    transmission: L,
+    ior: L,
+}
+
+#[inline(always)]
+fn merge_material<L: Lanes>(
+    m: L::Mask,
+    mat: &Material,
+    s: &Surfaces<L>,
+    out: &mut MaterialLanes<L>,
+) {
+    let sel = |v: f32, old: L| L::select(m, L::splat(v), old);
+    // `Material::surface_color`: the pattern (an image by uv, lane by lane) times the tint.
+    let color = if mat.pattern.texture.is_some() && mat.pattern.kind == PatternKind::Texture {
+        let mut c = [Vec3::ZERO; N];
+        for i in lanes_of(m.bits()) {
+            let (p, n) = (s.pattern_point.lane(i), s.normal.lane(i));
+            c[i] = mat.pattern.color_at_uv(p, n, s.uv[i]);
+        }
+        v3_lanes(&c)
+    } else {
+        pattern_color(&mat.pattern, s.pattern_point, s.normal)
+    };
+    out.color = V3::select(m, color * s.tint, out.color);
+    out.ambient = sel(mat.ambient, out.ambient);
+    out.diffuse = sel(mat.diffuse, out.diffuse);
+    out.specular = sel(mat.specular, out.specular);
+    out.shininess = sel(mat.shininess, out.shininess);
+    out.reflection = sel(mat.reflection, out.reflection);
+    out.transmission = sel(mat.transmission, out.transmission);
+    out.ior = sel(mat.ior, out.ior);
+}
+
+// ---- the integrator ----
+
+/// Where a chunk's radiance goes: set on the primary pass, added afterwards.
+#[inline(always)]
+fn deposit<L: Lanes>(out: &mut [Color], c: &Chunk<L>, mask: L::Mask, color: V3<L>, set: bool) {
+    let w = c.weight.to_array();
+    let [r, g, b] = color.to_arrays();
+    for i in lanes_of(mask.bits()) {
+        let v = Color::new(r[i], g[i], b[i]);
+        let px = &mut out[c.pixel[i] as usize];
+        if set {
+            *px = v;
+        } else {
+            *px += v * w[i];
+        }
+    }
+}
+
+/// Traces one chunk at `depth`: its local light goes to `out`, its children to `next`.
+#[inline(always)]
+fn trace_chunk<L: Lanes>(
+    job: &StripJob,
+    c: &Chunk<L>,
+    depth: u32,
+    next: &mut RayBatch,
+    media: &mut Vec<MediumStack>,
+    out: &mut [Color],
+    stats: &mut RayStats,
+) {
+    let scene = job.scene;
+    let settings = &scene.settings;
+    let set = depth == 0;
+    let hits = closest(job, c, stats);
+    let miss = c.valid.and_not(hits.mask);
+    if miss.any() {
+        let bg = match job.view {
+            View::Shaded => settings.background,
+            _ => Color::ZERO,
+        };
+        deposit(out, c, miss, V3::splat(bg), set);
+    }
+    if !hits.mask.any() {
+        return;
+    }
+    let d = c.d;
+
+    // Surfaces and materials, once per distinct primitive / material in the chunk.
+    let zero3 = V3::new(L::zero(), L::zero(), L::zero());
+    let mut s = Surfaces {
+        point: zero3,
+        normal: zero3,
+        shading_normal: zero3,
+        pattern_point: zero3,
+        shadow_point: zero3,
+        tint: V3::splat(Vec3::ONE),
+        uv: [glam::Vec2::ZERO; N],
+    };
+    let mut todo = hits.mask.bits();
+    let mut object = [0u32; N];
+    let mut mat_of = [u32::MAX; N];
+    while todo != 0 {
+        let k = hits.prim[todo.trailing_zeros() as usize];
+        let mut bits = 0u32;
+        for i in lanes_of(todo) {
+            if hits.prim[i] == k {
+                bits |= 1 << i;
+            }
+        }
+        todo &= !bits;
+        let prim = &scene.primitives[k as usize];
+        for i in lanes_of(bits) {
+            object[i] = prim.object;
+            mat_of[i] = prim.material;
+        }
+        surface_of(job, c, &hits, k, L::Mask::from_bits(bits), &mut s);
+    }
+
+    if job.view != View::Shaded {
+        let color = match job.view {
+            View::Normals => {
+                let half = V3::splat(Vec3::splat(0.5));
+                s.normal * half + half
+            }
+            _ => {
+                // Depth: 1 at the eye, fading with distance in units of the view distance.
+                let f =
+                    L::splat(1.0) / (L::splat(1.0) + hits.t / L::splat(job.camera.view_distance));
+                V3::new(f, f, f)
+            }
+        };
+        deposit(out, c, hits.mask, color, set);
+        return;
+    }
+
+    let mut mat = MaterialLanes {
+        color: zero3,
+        ambient: L::zero(),
+        diffuse: L::zero(),
+        specular: L::zero(),
+        shininess: L::zero(),
+        reflection: L::zero(),
+        transmission: L::zero(),
+        ior: L::splat(1.0),
+    };
+    let mut todo = hits.mask.bits();
+    while todo != 0 {
+        let mi = mat_of[todo.trailing_zeros() as usize];
+        let mut bits = 0u32;
+        for i in lanes_of(todo) {
+            if mat_of[i] == mi {
+                bits |= 1 << i;
+            }
+        }
+        todo &= !bits;
+        merge_material(
+            L::Mask::from_bits(bits),
+            &scene.materials[mi as usize],
+            &s,
+            &mut mat,
+        );
+    }
+
+    let zero = L::zero();
+    let hit = hits.mask;
+    let entering = d.dot(s.normal).lt(zero);
+    let n_geo = V3::select(entering, s.normal, -s.normal);
+    let n_shade = V3::select(entering, s.shading_normal, -s.shading_normal);
+    let v = -d;
+    let mut color = (mat.color * V3::splat(settings.ambient)).scale(mat.ambient);
+    let spawn_scale = scene.spawn_scale();
+    let p_out = offset_origin(s.shadow_point, n_geo, spawn_scale);
+
+    for light in &scene.lights {
+        let Light::Point(l) = light;
+        let to = V3::splat(l.position) - s.point;
+        let distance = to.dot(to).sqrt();
+        let seen = hit & distance.gt(zero) & distance.is_finite();
+        let scale = match l.falloff {
+            Falloff::None => L::splat(1.0),
+            Falloff::Linear => L::splat(1.0) / distance,
+            Falloff::Quadratic => L::splat(1.0) / (distance * distance),
+        };
+        let intensity = V3::splat(l.color).scale(scale);
+        let dir = to.div(distance);
+        // A light behind the geometric surface would only reach it through the solid.
+        let facing = seen
+            .and_not(n_geo.dot(dir).le(zero))
+            .and_not(n_shade.dot(dir).le(zero));
+        if !facing.any() {
+            continue;
+        }
+        stats.shadow += facing.bits().count_ones() as u64;
+        let blocked = occluded(job, p_out, dir, distance, facing, stats);
+        let lit = facing.and_not(blocked);
+        if !lit.any() {
+            continue;
+        }
+        // `phong_light`
+        let n_dot_l = n_shade.dot(dir);
+        let r = n_shade.scale(L::splat(2.0) * n_dot_l) - dir;
+        let r_dot_v = r.dot(v).max(zero);
+        let has_spec = lit & mat.specular.gt(zero) & r_dot_v.gt(zero);
+        let mut spec = zero;
+        if has_spec.any() {
+            let (ks, base, exp) = (
+                mat.specular.to_array(),
+                r_dot_v.to_array(),
+                mat.shininess.to_array(),
+            );
+            let mut sa = [0.0f32; N];
+            for i in lanes_of(has_spec.bits()) {
+                sa[i] = ks[i] * base[i].powf(exp[i]);
+            }
+            spec = L::from_array(sa);
+        }
+        let diffuse = (intensity * mat.color).scale(mat.diffuse * n_dot_l);
+        let specular = intensity.scale(spec);
+        color = V3::select(lit, color + (diffuse + specular), color);
+    }
+    deposit(out, c, hit, color, set);
+
+    // Children: the refracted ray (Snell, with the index stack) and the mirror ray.
+    let max_depth = settings.max_depth;
+    let mut k_r = mat.reflection;
+    let transparent = hit & mat.transmission.gt(zero);
+    let weight = c.weight.to_array();
+    if transparent.any() {
+        let mut eta = [1.0f32; N];
+        let mut inner = [0u32; N];
+        let ior = mat.ior.to_array();
+        let ent = entering.bits();
+        for i in lanes_of(transparent.bits()) {
+            let stack = media[c.media[i] as usize];
+            let (n1, n2, next_stack) = stack.cross(object[i], ior[i], ent >> i & 1 != 0);
+            eta[i] = n1 / n2;
+            inner[i] = if next_stack == stack {
+                c.media[i]
+            } else {
+                media.push(next_stack);
+                media.len() as u32 - 1
+            };
+        }
+        let eta = L::from_array(eta);
+        let nrm = V3::select(d.dot(n_shade).lt(zero), n_shade, n_geo);
+        // `optics::refract`
+        let cos_i = -nrm.dot(d);
+        let k = L::splat(1.0) + eta * eta * (cos_i * cos_i - L::splat(1.0));
+        let tir = transparent & k.lt(zero);
+        let through = transparent.and_not(tir);
+        if through.any() && depth < max_depth {
+            let dir = (d.scale(eta) + nrm.scale(eta * cos_i - k.sqrt())).normalize();
+            let origin = offset_origin(s.point, -n_geo, spawn_scale);
+            let kt = mat.transmission.to_array();
+            for i in lanes_of(through.bits()) {
+                stats.refracted += 1;
+                let w = weight[i] * kt[i];
+                next.push(origin.lane(i), dir.lane(i), w, c.pixel[i], inner[i]);
+            }
+        }
+        k_r = L::select(tir, k_r + mat.transmission, k_r);
+    }
+    let mirror = hit & k_r.gt(zero);
+    if mirror.any() && depth < max_depth {
+        // `optics::reflect`, about the geometric normal if the shading one sent it inside.
+        let reflect = |n: V3<L>| d - n.scale(L::splat(2.0) * d.dot(n));
+        let dir = reflect(n_shade);
+        let dir = V3::select(dir.dot(n_geo).le(zero), reflect(n_geo), dir);
+        let kr = k_r.to_array();
+        for i in lanes_of(mirror.bits()) {
+            stats.reflected += 1;
+            next.push(
+                p_out.lane(i),
+                dir.lane(i),
+                weight[i] * kr[i],
+                c.pixel[i],
+                c.media[i],
+            );
+        }
+    }
+}
+
+/// Renders rows `job.y0..job.y1` into `out` (those rows, row-major).
+#[inline(always)]
+pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Color]) -> RayStats {
+    let mut stats = RayStats::default();
+    let cam = job.camera;
+    let (sx, sy) = job.jitter;
+    let lane_offsets: [f32; N] = std::array::from_fn(|i| i as f32);
+    let mut x0 = 0;
+    while x0 < job.width {
+        let x1 = (x0 + TILE_W).min(job.width);
+        ws.media.clear();
+        ws.media.push(MediumStack::default());
+        ws.next.clear();
+        // Depth 0: primary rays, made and traced eight at a time.
+        for y in job.y0..job.y1 {
+            let row = (y - job.y0) * job.width;
+            // `Camera::ray`: v = 1 − 2(j + sy)/H.
+            let v = L::splat(1.0 - 2.0 * (y as f32 + sy) * cam.inv_height);
+            let mut x = x0;
+            while x < x1 {
+                let n = (x1 - x).min(N as u32);
+                let i = L::splat(x as f32) + L::from_array(lane_offsets);
+                let u =
+                    L::splat(2.0) * (i + L::splat(sx)) * L::splat(cam.inv_width) - L::splat(1.0);
+                let dir = (V3::splat(cam.forward) + V3::splat(cam.right).scale(u))
+                    + V3::splat(cam.up).scale(v);
+                let chunk = Chunk {
+                    o: V3::splat(cam.origin),
+                    d: dir.normalize(),
+                    weight: L::splat(1.0),
+                    pixel: std::array::from_fn(|k| row + x + k as u32),
+                    media: [0; N],
+                    valid: L::Mask::from_bits((1 << n) - 1),
+                };
+                stats.primary += n as u64;
+                trace_chunk(job, &chunk, 0, &mut ws.next, &mut ws.media, out, &mut stats);
+                x += n;
+            }
+        }
+        // Deeper levels: the batch the previous one left, until none is left.
+        let mut depth = 1;
+        while ws.next.len() > 0 {
+            std::mem::swap(&mut ws.current, &mut ws.next);
+            ws.next.clear();
+            let chunks = ws.current.len().div_ceil(N);
+            for k in 0..chunks {
+                let chunk = ws.current.chunk::<L>(k);
+                trace_chunk(
+                    job,
+                    &chunk,
+                    depth,
+                    &mut ws.next,
+                    &mut ws.media,
+                    out,
+                    &mut stats,
+                );
+            }
+            depth += 1;
+        }
+        x0 = x1;
+    }
+    stats
+}

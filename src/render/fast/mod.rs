@@ -1,0 +1,289 @@
+//! Stage 7 (fast path) — whole frames at interactive rates, for `whitted view` and
+//! `whitted bench frames`: the same image as [`crate::render::render`] at one sample per
+//! pixel (within float rounding; `tests/fast.rs` compares them), much faster.
+//!
+//! How:
+//! - **Strips over rayon**: the frame is cut into strips of [`STRIP_ROWS`] rows, each a
+//!   disjoint slice of the output; a worker renders a strip tile by tile with its own
+//!   thread-local [`kernels::Workspace`], so there is no shared state and, once warm, no
+//!   allocation.
+//! - **A wavefront in eight-wide SIMD** ([`kernels`]): rays are traced eight at a time,
+//!   depth by depth; shadow rays per light are packets with an early exit once all are
+//!   blocked; shading runs in lanes, once per distinct primitive and material of a chunk.
+//! - **Brute force for small scenes** ([`compiled`]): up to a few dozen primitives are all
+//!   tested against each packet, which needs no coherence; larger scenes go through the
+//!   scene's accelerator lane by lane.
+//! - **AVX2 by runtime detection** ([`avx2`]), a portable fallback elsewhere ([`lanes`]).
+//!
+//! Ray counts are the reference's: one primary ray per pixel, the same shadow, reflected
+//! and refracted rays.
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+pub mod compiled;
+pub mod kernels;
+pub mod lanes;
+
+use crate::camera::{CameraDesc, CameraError};
+use crate::math::{Ray, Vec3};
+use crate::render::{Image, RayStats};
+use crate::scene::Scene;
+use compiled::Compiled;
+use kernels::{StripJob, Workspace};
+use rayon::prelude::*;
+use std::cell::RefCell;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Rows per strip (one rayon task).
+pub const STRIP_ROWS: u32 = 8;
+
+/// What a frame shows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum View {
+    /// The Whitted image.
+    #[default]
+    Shaded,
+    /// The geometric normal at the primary hit, `n/2 + 1/2` as RGB.
+    Normals,
+    /// `1 / (1 + t/d)` at the primary hit, `d` the eye's distance to `look_at`.
+    Depth,
+}
+
+impl View {
+    pub fn name(self) -> &'static str {
+        match self {
+            View::Shaded => "shaded",
+            View::Normals => "normals",
+            View::Depth => "depth",
+        }
+    }
+
+    /// The next view in the cycle shaded → normals → depth.
+    pub fn next(self) -> View {
+        match self {
+            View::Shaded => View::Normals,
+            View::Normals => View::Depth,
+            View::Depth => View::Shaded,
+        }
+    }
+}
+
+/// Which lanes the kernels run in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LaneKind {
+    /// Plain arrays (SSE2 or NEON by the compiler): runs everywhere.
+    Portable,
+    /// 256-bit AVX2, only where the CPU has it.
+    Avx2,
+}
+
+impl LaneKind {
+    /// The widest kind this CPU runs.
+    pub fn best() -> LaneKind {
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            return LaneKind::Avx2;
+        }
+        LaneKind::Portable
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            LaneKind::Portable => "portable",
+            LaneKind::Avx2 => "avx2",
+        }
+    }
+}
+
+/// `Camera`'s numbers for one frame, computed with `Camera::new`'s arithmetic (so the rays
+/// are bit-identical; tested) and public so the kernels can make eight rays at once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraFrame {
+    pub origin: Vec3,
+    pub forward: Vec3,
+    /// `right · tan(fov/2) · W/H`
+    pub right: Vec3,
+    /// `up' · tan(fov/2)`
+    pub up: Vec3,
+    pub inv_width: f32,
+    pub inv_height: f32,
+    /// `|look_at − position|`, the unit of the depth view.
+    pub view_distance: f32,
+}
+
+impl CameraFrame {
+    pub fn new(desc: &CameraDesc, width: u32, height: u32) -> Result<Self, CameraError> {
+        // The same checks as `Camera::new`, so both accept the same cameras.
+        crate::camera::Camera::new(desc, width, height)?;
+        let forward = (desc.look_at - desc.position).normalize_or_zero();
+        let right = forward.cross(desc.up).normalize_or_zero();
+        let up = right.cross(forward);
+        let tan_half = (desc.fov_degrees.to_radians() * 0.5).tan();
+        let aspect = width as f32 / height as f32;
+        Ok(Self {
+            origin: desc.position,
+            forward,
+            right: right * (tan_half * aspect),
+            up: up * tan_half,
+            inv_width: 1.0 / width as f32,
+            inv_height: 1.0 / height as f32,
+            view_distance: (desc.look_at - desc.position).length(),
+        })
+    }
+
+    /// `Camera::ray`, for checking.
+    pub fn ray(&self, i: u32, j: u32, sx: f32, sy: f32) -> Ray {
+        let u = 2.0 * (i as f32 + sx) * self.inv_width - 1.0;
+        let v = 1.0 - 2.0 * (j as f32 + sy) * self.inv_height;
+        Ray::new(
+            self.origin,
+            (self.forward + self.right * u + self.up * v).normalize(),
+        )
+    }
+}
+
+/// One frame to render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub camera: CameraDesc,
+    pub width: u32,
+    pub height: u32,
+    /// Where in each pixel the one sample goes; (0.5, 0.5) is what `render` does at 1 spp.
+    pub jitter: (f32, f32),
+    pub view: View,
+}
+
+impl Frame {
+    /// A shaded frame through pixel centres.
+    pub fn new(camera: CameraDesc, width: u32, height: u32) -> Self {
+        Frame {
+            camera,
+            width,
+            height,
+            jitter: (0.5, 0.5),
+            view: View::Shaded,
+        }
+    }
+}
+
+/// What a frame cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameStats {
+    pub rays: RayStats,
+    pub elapsed: Duration,
+}
+
+thread_local! {
+    /// Each worker's scratch space, kept across frames so a warm frame allocates nothing.
+    static WORKSPACE: RefCell<Workspace> = RefCell::new(Workspace::default());
+}
+
+/// A scene made ready for fast frames.
+pub struct FastRenderer {
+    scene: Arc<Scene>,
+    compiled: Compiled,
+    lanes: LaneKind,
+    pool: Option<rayon::ThreadPool>,
+}
+
+impl FastRenderer {
+    /// The best lanes this CPU has, on rayon's global pool.
+    pub fn new(scene: Arc<Scene>) -> Self {
+        let compiled = Compiled::new(&scene);
+        FastRenderer {
+            scene,
+            compiled,
+            lanes: LaneKind::best(),
+            pool: None,
+        }
+    }
+
+    /// Runs on a pool of `threads` workers (`None`: rayon's global pool, all cores).
+    pub fn with_threads(mut self, threads: Option<usize>) -> Self {
+        self.pool =
+            threads.and_then(|n| rayon::ThreadPoolBuilder::new().num_threads(n).build().ok());
+        self
+    }
+
+    /// Uses `lanes` if this CPU has them; the portable ones otherwise.
+    pub fn with_lanes(mut self, lanes: LaneKind) -> Self {
+        self.lanes = match lanes {
+            LaneKind::Avx2 => LaneKind::best(),
+            LaneKind::Portable => LaneKind::Portable,
+        };
+        self
+    }
+
+    pub fn lanes(&self) -> LaneKind {
+        self.lanes
+    }
+
+    pub fn scene(&self) -> &Arc<Scene> {
+        &self.scene
+    }
+
+    /// Whether every primitive is tested in SIMD (a small scene) rather than through the
+    /// accelerator.
+    pub fn brute_force(&self) -> bool {
+        self.compiled.brute_force
+    }
+
+    /// Renders `frame` into `image` (resized to the frame if needed). Fails only for a
+    /// camera `Scene::build` would refuse.
+    pub fn render(&self, frame: &Frame, image: &mut Image) -> Result<FrameStats, CameraError> {
+        let start = Instant::now();
+        let (w, h) = (frame.width, frame.height);
+        let camera = CameraFrame::new(&frame.camera, w, h)?;
+        if image.width != w || image.height != h {
+            *image = Image::new(w, h);
+        }
+        let job = |y0: u32| StripJob {
+            scene: &self.scene,
+            compiled: &self.compiled,
+            camera: &camera,
+            width: w,
+            y0,
+            y1: (y0 + STRIP_ROWS).min(h),
+            jitter: frame.jitter,
+            view: frame.view,
+        };
+        let lanes = self.lanes;
+        let pixels = &mut image.pixels;
+        let mut run = move || {
+            pixels
+                .par_chunks_mut((w * STRIP_ROWS) as usize)
+                .enumerate()
+                .map(|(k, rows)| {
+                    let job = job(k as u32 * STRIP_ROWS);
+                    WORKSPACE.with_borrow_mut(|ws| render_strip(lanes, &job, ws, rows))
+                })
+                .reduce(RayStats::default, |mut a, b| {
+                    a += b;
+                    a
+                })
+        };
+        let rays = match &self.pool {
+            Some(pool) => pool.install(run),
+            None => run(),
+        };
+        Ok(FrameStats {
+            rays,
+            elapsed: start.elapsed(),
+        })
+    }
+}
+
+fn render_strip(
+    lanes: LaneKind,
+    job: &StripJob,
+    ws: &mut Workspace,
+    out: &mut [crate::math::Color],
+) -> RayStats {
+    match lanes {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `LaneKind::Avx2` is only ever set after `avx2::available()` said yes.
+        LaneKind::Avx2 => unsafe { avx2::render_strip_avx2(job, ws, out) },
+        _ => kernels::render_strip::<lanes::Portable>(job, ws, out),
+    }
+}

@@ -1,0 +1,198 @@
+//! The fast frame path (`whitted::render::fast`) against the scalar reference (`render` at
+//! one sample per pixel): the same image within float rounding, the same ray counts, on
+//! every example scene, on both the AVX2 and the portable lanes, through brute force and
+//! through the accelerator.
+
+use std::path::Path;
+use std::sync::Arc;
+use whitted::prelude::*;
+use whitted::render::fast::{CameraFrame, FastRenderer, Frame, LaneKind, View};
+use whitted::render::{RayStats, render};
+
+/// Largest difference per channel still counted as float rounding.
+const TOLERANCE: f32 = 1e-3;
+
+fn scene_at(desc: &SceneDesc, width: u32, height: u32) -> (SceneDesc, Arc<Scene>) {
+    let mut desc = desc.clone();
+    desc.render.width = width;
+    desc.render.height = height;
+    desc.render.samples = 1;
+    let scene = Scene::build(desc.clone()).expect("scene builds");
+    (desc, Arc::new(scene))
+}
+
+fn load(name: &str) -> SceneDesc {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
+    load_scene_file(&path).expect("example scene loads")
+}
+
+/// Pixels differing by more than the tolerance, and the largest difference.
+fn compare(a: &Image, b: &Image) -> (usize, f32) {
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    let mut bad = 0;
+    let mut worst = 0.0f32;
+    for (p, q) in a.pixels.iter().zip(&b.pixels) {
+        let d = (*p - *q).abs().max_element();
+        worst = worst.max(d);
+        if d.is_nan() || d > TOLERANCE {
+            bad += 1;
+        }
+    }
+    (bad, worst)
+}
+
+fn rays_only(s: RayStats) -> [u64; 4] {
+    [s.primary, s.shadow, s.reflected, s.refracted]
+}
+
+/// Renders `desc` both ways with `lanes`, asserting the images and ray counts agree.
+fn check(name: &str, desc: &SceneDesc, width: u32, height: u32, lanes: LaneKind) {
+    let (desc, scene) = scene_at(desc, width, height);
+    let reference = render(&scene, &RenderOptions::default());
+    let fast = FastRenderer::new(scene.clone()).with_lanes(lanes);
+    let mut image = Image::new(1, 1);
+    let stats = fast
+        .render(&Frame::new(desc.camera.clone(), width, height), &mut image)
+        .expect("camera is valid");
+    let (bad, worst) = compare(&reference.image, &image);
+    let allowed = (width * height) as usize / 500; // silhouette pixels, at most 0.2 %
+    assert!(
+        bad <= allowed,
+        "{name} ({:?}): {bad} pixels differ by more than {TOLERANCE} (worst {worst})",
+        fast.lanes()
+    );
+    assert_eq!(
+        rays_only(stats.rays),
+        rays_only(reference.stats),
+        "{name}: ray counts (primary, shadow, reflected, refracted)"
+    );
+    // Not exactly 0: the light is summed in another order (Σ Πk·I against nested I + k·I).
+    assert!(worst < TOLERANCE, "{name}: worst difference {worst}");
+}
+
+#[test]
+fn example_scenes_match_the_reference_on_both_lane_kinds() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("scenes/ exists")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    assert!(names.iter().any(|n| n == "lecture.toml"));
+    for name in &names {
+        let desc = load(name);
+        for lanes in [LaneKind::Avx2, LaneKind::Portable] {
+            check(name, &desc, 96, 54, lanes);
+        }
+    }
+}
+
+#[test]
+fn lecture_scene_matches_at_a_wider_size() {
+    check(
+        "lecture.toml",
+        &load("lecture.toml"),
+        240,
+        135,
+        LaneKind::Avx2,
+    );
+}
+
+/// More primitives than brute force takes: the accelerator path, lane by lane.
+#[test]
+fn large_scene_goes_through_the_accelerator_and_matches() {
+    let mut desc = load("lecture.toml");
+    let glass = desc.add_material(Material {
+        transmission: 0.8,
+        ior: 1.3,
+        reflection: 0.1,
+        ..Material::colored(Color::new(0.9, 0.9, 1.0))
+    });
+    for i in 0..60 {
+        let (x, z) = ((i % 10) as f32 * 0.6 - 3.0, (i / 10) as f32 * 0.6 - 1.0);
+        desc.add_object(Sphere::new(Vec3::new(x, 0.2, z), 0.2), glass);
+    }
+    let (_, scene) = scene_at(&desc, 8, 8);
+    assert!(!FastRenderer::new(scene).brute_force());
+    check("60 glass spheres", &desc, 80, 45, LaneKind::Avx2);
+}
+
+/// A transformed sphere and cylinder have no SIMD kernel: lane by lane inside brute force.
+#[test]
+fn transformed_shapes_fall_back_lane_by_lane_and_match() {
+    let mut desc = load("lecture.toml");
+    let red = desc.add_material(Material::colored(Color::new(0.9, 0.2, 0.1)));
+    desc.objects.push(ObjectDesc {
+        name: None,
+        shape: Sphere::new(Vec3::ZERO, 0.5).into(),
+        transform: Transform::new(glam::Affine3A::from_scale_rotation_translation(
+            Vec3::new(1.0, 0.5, 1.5),
+            glam::Quat::from_rotation_y(0.4),
+            Vec3::new(-1.5, 1.8, -2.0),
+        )),
+        material: red,
+    });
+    check("scaled sphere", &desc, 96, 54, LaneKind::Avx2);
+}
+
+#[test]
+fn frame_camera_rays_are_the_scene_cameras_bit_for_bit() {
+    let desc = load("lecture.toml");
+    for (w, h) in [(1920, 1080), (37, 11)] {
+        let (desc, scene) = scene_at(&desc, w, h);
+        let frame = CameraFrame::new(&desc.camera, w, h).unwrap();
+        for (i, j) in [(0, 0), (w - 1, h - 1), (w / 3, h / 2)] {
+            for (sx, sy) in [(0.5, 0.5), (0.1, 0.9)] {
+                assert_eq!(frame.ray(i, j, sx, sy), scene.camera.ray(i, j, sx, sy));
+            }
+        }
+    }
+}
+
+#[test]
+fn jittered_frames_are_the_camera_rays_at_that_offset() {
+    // One pixel looking at a far plane: the normal view is (0.5, 1, 0.5) wherever the sample.
+    let mut desc = SceneDesc::default();
+    let grey = desc.add_material(Material::colored(Color::splat(0.5)));
+    desc.add_object(Plane::new(Vec3::new(0.0, -1.0, 0.0), Vec3::Y), grey);
+    desc.camera = CameraDesc {
+        position: Vec3::ZERO,
+        look_at: Vec3::new(0.0, -1.0, 1.0),
+        up: Vec3::Y,
+        fov_degrees: 30.0,
+    };
+    let (desc, scene) = scene_at(&desc, 4, 4);
+    let fast = FastRenderer::new(scene);
+    let mut frame = Frame::new(desc.camera.clone(), 4, 4);
+    frame.view = View::Normals;
+    frame.jitter = (0.1, 0.9);
+    let mut image = Image::new(4, 4);
+    fast.render(&frame, &mut image).unwrap();
+    assert!((image.get(2, 2) - Color::new(0.5, 1.0, 0.5)).length() < 1e-6);
+    // Depth: the centre ray meets the plane at t = √2 with view distance √2.
+    frame.view = View::Depth;
+    frame.jitter = (0.0, 0.0);
+    fast.render(&frame, &mut image).unwrap();
+    assert!(
+        (image.get(2, 2).x - 0.5).abs() < 1e-5,
+        "{:?}",
+        image.get(2, 2)
+    );
+}
+
+#[test]
+fn bad_camera_is_an_error_not_a_panic() {
+    let desc = load("lecture.toml");
+    let (mut desc, scene) = scene_at(&desc, 16, 9);
+    desc.camera.look_at = desc.camera.position;
+    let fast = FastRenderer::new(scene);
+    let mut image = Image::new(1, 1);
+    assert!(
+        fast.render(&Frame::new(desc.camera, 16, 9), &mut image)
+            .is_err()
+    );
+}
