@@ -188,7 +188,7 @@ impl Mesh {
                     count: n,
                 });
             }
-            if !(double_area(&self.corners(face)) > 0.0) {
+            if !renderable(&self.corners(face)) {
                 return Err(MeshError::BadTriangle { face });
             }
         }
@@ -217,7 +217,7 @@ impl Mesh {
                 r.non_finite_faces += 1;
                 continue;
             }
-            if !(double_area(&c) > 0.0) {
+            if !renderable(&c) {
                 r.degenerate_faces += 1;
                 continue;
             }
@@ -313,6 +313,13 @@ impl Mesh {
 #[inline]
 pub fn double_area(c: &[Vec3; 3]) -> f32 {
     (c[1] - c[0]).cross(c[2] - c[0]).length()
+}
+
+/// Whether a triangle can be hit and has a normal: finite, non-zero area.
+#[inline]
+fn renderable(c: &[Vec3; 3]) -> bool {
+    let a = double_area(c);
+    a > 0.0 && a.is_finite()
 }
 
 /// Per-hit data only meshes have (see [`MeshTriangle::surface_full`]).
@@ -500,18 +507,8 @@ mod tests {
     /// The unit square in z = 0 as two triangles, facing +z.
     fn quad() -> Mesh {
         Mesh {
-            positions: vec![
-                Vec3::ZERO,
-                Vec3::X,
-                Vec3::new(1.0, 1.0, 0.0),
-                Vec3::Y,
-            ],
-            uvs: vec![
-                Vec2::ZERO,
-                Vec2::X,
-                Vec2::ONE,
-                Vec2::Y,
-            ],
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+            uvs: vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y],
             triangles: vec![[0, 1, 2], [0, 2, 3]],
             ..Mesh::default()
         }
@@ -595,7 +592,11 @@ mod tests {
         let left = Vec3::new(-1.0, 1.0, 0.0).normalize();
         assert!((m.normals[0] - left).length() < 1e-6, "{:?}", m.normals[0]);
         for i in 1..5 {
-            assert!((m.normals[i] - Vec3::Y).length() < 1e-6, "{i}: {:?}", m.normals[i]);
+            assert!(
+                (m.normals[i] - Vec3::Y).length() < 1e-6,
+                "{i}: {:?}",
+                m.normals[i]
+            );
         }
     }
 

@@ -241,13 +241,13 @@ impl<'a> Whitted<'a> {
         } else {
             (-hit.normal, -hit.shading_normal)
         };
-        let o = m.pattern.color_at(hit.pattern_point, hit.normal);
+        let o = m.surface_color(hit);
         rec.hit(hit, entering, media, o);
         let v = -ray.dir;
         let mut color = o * scene.settings.ambient * m.ambient;
         rec.ambient(color);
 
-        let p_out = offset_origin(hit.point, n_geo, scene.spawn_scale());
+        let p_out = offset_origin(hit.shadow_point, n_geo, scene.spawn_scale());
         for (index, light) in scene.lights.iter().enumerate() {
             let Some(ls) = light.sample(hit.point) else {
                 rec.light(index, LightEvent::AtLight);

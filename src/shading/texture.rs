@@ -108,7 +108,9 @@ impl Texture {
                 .map(|p| Color::from_array(p.0.map(|c| srgb_to_linear(c as f32 / 65535.0))))
                 .collect()
         } else {
-            let table: Vec<f32> = (0..=255u8).map(|c| srgb_to_linear(c as f32 / 255.0)).collect();
+            let table: Vec<f32> = (0..=255u8)
+                .map(|c| srgb_to_linear(c as f32 / 255.0))
+                .collect();
             img.to_rgb8()
                 .pixels()
                 .map(|p| Color::from_array(p.0.map(|c| table[c as usize])))
@@ -155,16 +157,7 @@ mod tests {
 
     /// 2×2: top row red, green; bottom row blue, white.
     fn quad() -> Texture {
-        Texture::new(
-            2,
-            2,
-            vec![
-                Color::X,
-                Color::Y,
-                Color::Z,
-                Color::ONE,
-            ],
-        )
+        Texture::new(2, 2, vec![Color::X, Color::Y, Color::Z, Color::ONE])
     }
 
     #[test]
@@ -185,9 +178,15 @@ mod tests {
         assert!((mid - Color::new(0.5, 0.5, 0.5)).length() < 1e-6, "{mid:?}");
         // u = 0 lies between the left and right columns across the edge (wrap).
         let edge = t.sample(Vec2::new(0.0, 0.75));
-        assert!((edge - Color::new(0.5, 0.5, 0.0)).length() < 1e-6, "{edge:?}");
+        assert!(
+            (edge - Color::new(0.5, 0.5, 0.0)).length() < 1e-6,
+            "{edge:?}"
+        );
         // A whole period away is the same point.
-        assert_eq!(t.sample(Vec2::new(3.25, -0.25)), t.sample(Vec2::new(0.25, 0.75)));
+        assert_eq!(
+            t.sample(Vec2::new(3.25, -0.25)),
+            t.sample(Vec2::new(0.25, 0.75))
+        );
     }
 
     #[test]

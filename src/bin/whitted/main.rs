@@ -75,12 +75,21 @@ fn format_error(e: &anyhow::Error) -> String {
 }
 
 fn load(path: Option<&Path>) -> Result<SceneDesc, Failure> {
-    match path {
+    let desc = match path {
+        // A model file (.obj, .ply, .gltf, .glb) instead of a scene: its own camera and
+        // lights, or a framing camera and a default light.
+        Some(p) if whitted::io::mesh::is_asset_path(p) => {
+            whitted::io::mesh::scene_from_asset(p).map_err(input_error)
+        }
         Some(p) => load_scene_file(p).map_err(input_error),
         None => {
             parse_scene(default_scene_toml(), Path::new("<built-in scene>")).map_err(input_error)
         }
+    }?;
+    for w in &desc.warnings {
+        eprintln!("warning: {w}");
     }
+    Ok(desc)
 }
 
 fn run_validate(path: &Path) -> Result<u8, Failure> {

@@ -97,9 +97,24 @@ pub fn parse(path: &Path, bytes: &[u8], options: MeshOptions) -> Result<GltfAsse
     } else {
         (bytes, None)
     };
-    let doc = gltf::Gltf::from_slice(json)
-        .map_err(|e| err(format!("invalid glTF: {e}")))?
-        .document;
+    let root: gltf::json::Root =
+        gltf::json::deserialize::from_slice(json).map_err(|e| err(format!("invalid glTF: {e}")))?;
+    // The crate's validation indexes the POSITION accessor before checking the index
+    // exists (gltf-json 1.4.1, mesh.rs): check it first so a bad index is an error.
+    for (mi, mesh) in root.meshes.iter().enumerate() {
+        for (pi, prim) in mesh.primitives.iter().enumerate() {
+            let position = gltf::json::validation::Checked::Valid(Semantic::Positions);
+            if let Some(i) = prim.attributes.get(&position)
+                && i.value() >= root.accessors.len()
+            {
+                return Err(err(format!(
+                    "invalid glTF: mesh {mi} primitive {pi}: POSITION accessor {} does not exist",
+                    i.value()
+                )));
+            }
+        }
+    }
+    let doc = gltf::Document::from_json(root).map_err(|e| err(format!("invalid glTF: {e}")))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = gltf::import_buffers(&doc, Some(base), blob.map(<[u8]>::to_vec))
         .map_err(|e| err(format!("cannot load buffer data: {e}")))?;
@@ -156,13 +171,19 @@ fn split_glb<'a>(path: &Path, b: &'a [u8]) -> Result<(&'a [u8], Option<&'a [u8]>
     };
     let version = u32_at(4).ok_or_else(|| at(0, "GLB header is truncated"))?;
     if version != 2 {
-        return Err(at(4, &format!("GLB version {version} (only 2 is supported)")));
+        return Err(at(
+            4,
+            &format!("GLB version {version} (only 2 is supported)"),
+        ));
     }
     let total = u32_at(8).ok_or_else(|| at(8, "GLB header is truncated"))?;
     if total > b.len() {
         return Err(at(
             8,
-            &format!("GLB header claims {total} bytes, the file has {} (truncated)", b.len()),
+            &format!(
+                "GLB header claims {total} bytes, the file has {} (truncated)",
+                b.len()
+            ),
         ));
     }
     let b = &b[..total];
@@ -176,7 +197,12 @@ fn split_glb<'a>(path: &Path, b: &'a [u8]) -> Result<(&'a [u8], Option<&'a [u8]>
         let end = start
             .checked_add(len)
             .filter(|&e| e <= b.len())
-            .ok_or_else(|| at(pos, &format!("chunk of {len} bytes runs past the end of the file")))?;
+            .ok_or_else(|| {
+                at(
+                    pos,
+                    &format!("chunk of {len} bytes runs past the end of the file"),
+                )
+            })?;
         match kind {
             b"JSON" if json.is_none() => json = Some(&b[start..end]),
             b"BIN\0" if bin.is_none() => bin = Some(&b[start..end]),
@@ -220,52 +246,52 @@ impl<'b> Loader<'_, 'b> {
         if !world.is_finite() {
             return Err(self.err(format!("node {} has a non-finite transform", node.index())));
         }
-        if let Some(mesh) = node.mesh() {
-            if let Some(m) = self.mesh(&mesh)? {
-                let transform = if world == Affine3A::IDENTITY {
-                    None
-                } else {
-                    Some(Transform::new(world).ok_or_else(|| {
-                        self.err(format!("node {} has a singular transform", node.index()))
-                    })?)
-                };
-                self.asset.parts.push(AssetPart {
-                    name: node.name().or(mesh.name()).map(str::to_string),
-                    mesh: m,
-                    transform,
-                });
-            }
+        if let Some(mesh) = node.mesh()
+            && let Some(m) = self.mesh(&mesh)?
+        {
+            let transform = if world == Affine3A::IDENTITY {
+                None
+            } else {
+                Some(Transform::new(world).ok_or_else(|| {
+                    self.err(format!("node {} has a singular transform", node.index()))
+                })?)
+            };
+            self.asset.parts.push(AssetPart {
+                name: node.name().or(mesh.name()).map(str::to_string),
+                mesh: m,
+                transform,
+            });
         }
-        if let Some(cam) = node.camera() {
-            if self.asset.camera.is_none() {
-                match cam.projection() {
-                    gltf::camera::Projection::Perspective(p) => {
-                        let position = world.transform_point3(Vec3::ZERO);
-                        let forward = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
-                        let up = world.transform_vector3(Vec3::Y).normalize_or_zero();
-                        let fov = p.yfov().to_degrees();
-                        if forward != Vec3::ZERO && up != Vec3::ZERO && fov > 0.0 && fov < 180.0 {
-                            let desc = CameraDesc {
-                                position,
-                                look_at: position + forward,
-                                up,
-                                fov_degrees: fov,
-                            };
-                            self.asset.camera = Some((desc, p.aspect_ratio()));
-                        } else {
-                            self.warnings.push(format!(
-                                "{}: camera {} is degenerate and was ignored",
-                                self.path.display(),
-                                cam.index()
-                            ));
-                        }
+        if let Some(cam) = node.camera()
+            && self.asset.camera.is_none()
+        {
+            match cam.projection() {
+                gltf::camera::Projection::Perspective(p) => {
+                    let position = world.transform_point3(Vec3::ZERO);
+                    let forward = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+                    let up = world.transform_vector3(Vec3::Y).normalize_or_zero();
+                    let fov = p.yfov().to_degrees();
+                    if forward != Vec3::ZERO && up != Vec3::ZERO && fov > 0.0 && fov < 180.0 {
+                        let desc = CameraDesc {
+                            position,
+                            look_at: position + forward,
+                            up,
+                            fov_degrees: fov,
+                        };
+                        self.asset.camera = Some((desc, p.aspect_ratio()));
+                    } else {
+                        self.warnings.push(format!(
+                            "{}: camera {} is degenerate and was ignored",
+                            self.path.display(),
+                            cam.index()
+                        ));
                     }
-                    gltf::camera::Projection::Orthographic(_) => self.warnings.push(format!(
-                        "{}: orthographic camera {} ignored (only perspective cameras are supported)",
-                        self.path.display(),
-                        cam.index()
-                    )),
                 }
+                gltf::camera::Projection::Orthographic(_) => self.warnings.push(format!(
+                    "{}: orthographic camera {} ignored (only perspective cameras are supported)",
+                    self.path.display(),
+                    cam.index()
+                )),
             }
         }
         if let Some(light) = node.light() {
@@ -280,7 +306,9 @@ impl<'b> Loader<'_, 'b> {
                 self.asset.lights.push(AssetLight {
                     kind,
                     position: world.transform_point3(Vec3::ZERO),
-                    direction: world.transform_vector3(Vec3::NEG_Z).normalize_or(Vec3::NEG_Z),
+                    direction: world
+                        .transform_vector3(Vec3::NEG_Z)
+                        .normalize_or(Vec3::NEG_Z),
                     color,
                 });
             }
@@ -303,7 +331,10 @@ impl<'b> Loader<'_, 'b> {
         for prim in mesh.primitives() {
             let what = format!("mesh {} primitive {}", mesh.index(), prim.index());
             let mode = prim.mode();
-            if matches!(mode, Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
+            if matches!(
+                mode,
+                Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip
+            ) {
                 self.warnings.push(format!(
                     "{}: {what} is made of points or lines and was skipped",
                     self.path.display()
@@ -361,8 +392,11 @@ impl<'b> Loader<'_, 'b> {
         for (positions, normals, uvs, colors, tris, slot) in parts {
             let base = out.positions.len() as u32;
             let n = positions.len() / 3;
-            out.positions
-                .extend(positions.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
+            out.positions.extend(
+                positions
+                    .chunks_exact(3)
+                    .map(|c| Vec3::new(c[0], c[1], c[2])),
+            );
             if has_n {
                 match normals {
                     Some(v) => out
@@ -436,7 +470,9 @@ impl<'b> Loader<'_, 'b> {
             _ => 0,
         };
         if comps != dims {
-            return Err(e(format!("has {comps} components per element, expected {dims}")));
+            return Err(e(format!(
+                "has {comps} components per element, expected {dims}"
+            )));
         }
         let ty = a.data_type();
         let size = match ty {
@@ -455,7 +491,9 @@ impl<'b> Loader<'_, 'b> {
         let elem = size * comps;
         let stride = view.stride().unwrap_or(elem);
         if stride < elem {
-            return Err(e(format!("stride {stride} is smaller than an element ({elem})")));
+            return Err(e(format!(
+                "stride {stride} is smaller than an element ({elem})"
+            )));
         }
         let count = a.count();
         let view_end = view
@@ -517,10 +555,7 @@ impl<'b> Loader<'_, 'b> {
         if let Some(m) = self.materials.get(&index) {
             return m.clone();
         }
-        let m = match index.and_then(|i| self.doc_material(i)) {
-            Some(m) => m,
-            None => Material::default(),
-        };
+        let m = index.and_then(|i| self.doc_material(i)).unwrap_or_default();
         self.materials.insert(index, m.clone());
         m
     }
@@ -610,10 +645,7 @@ fn unroll(mode: Mode, idx: &[u32]) -> Vec<[u32; 3]> {
         Mode::TriangleFan => (2..idx.len())
             .map(|k| [idx[0], idx[k - 1], idx[k]])
             .collect(),
-        _ => idx
-            .chunks_exact(3)
-            .map(|c| [c[0], c[1], c[2]])
-            .collect(),
+        _ => idx.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
     }
 }
 
@@ -635,7 +667,9 @@ pub fn map_material(
         k_t = k_t.max(1.0 - base_color[3].clamp(0.0, 1.0));
     }
     Material {
-        pattern: Pattern::solid(Color::new(base_color[0], base_color[1], base_color[2]).max(Color::ZERO)),
+        pattern: Pattern::solid(
+            Color::new(base_color[0], base_color[1], base_color[2]).max(Color::ZERO),
+        ),
         ambient: 0.1,
         diffuse: (1.0 - m) * (1.0 - k_t),
         specular: 0.04 + 0.96 * m,
@@ -655,7 +689,9 @@ pub(crate) fn data_uri(uri: &str) -> Option<Vec<u8>> {
     let rest = uri.strip_prefix("data:")?;
     let (meta, payload) = rest.split_once(',')?;
     if meta.ends_with(";base64") {
-        base64::engine::general_purpose::STANDARD.decode(payload.trim()).ok()
+        base64::engine::general_purpose::STANDARD
+            .decode(payload.trim())
+            .ok()
     } else {
         Some(percent_decode(payload).into_bytes())
     }
@@ -668,12 +704,13 @@ fn percent_decode(s: &str) -> String {
     let mut i = 0;
     while i < b.len() {
         let hex = |c: u8| (c as char).to_digit(16);
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
-                out.push((h * 16 + l) as u8);
-                i += 3;
-                continue;
-            }
+        if b[i] == b'%'
+            && i + 2 < b.len()
+            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2]))
+        {
+            out.push((h * 16 + l) as u8);
+            i += 3;
+            continue;
         }
         out.push(b[i]);
         i += 1;

@@ -169,7 +169,10 @@ pub(crate) fn finish(
             } else {
                 ""
             };
-            Err(MeshFileError::new(path, format!("the file has no triangles{why}")))
+            Err(MeshFileError::new(
+                path,
+                format!("the file has no triangles{why}"),
+            ))
         }
     }
 }
@@ -364,13 +367,18 @@ pub fn scene_from_asset(path: &Path) -> Result<SceneDesc> {
     if bounds.is_empty() || !bounds.is_finite() {
         return Err(MeshFileError::new(path, "the file has no finite geometry"));
     }
-    for p in parts {
+    for p in &parts {
+        // A mesh placed by several nodes is kept as one copy (instances).
+        let uses = parts
+            .iter()
+            .filter(|q| Arc::ptr_eq(&q.mesh, &p.mesh))
+            .count();
         desc.meshes.push(MeshObjectDesc {
-            name: p.name,
-            mesh: p.mesh,
+            name: p.name.clone(),
+            mesh: p.mesh.clone(),
             transform: p.transform,
             material: None,
-            shared: false,
+            shared: uses > 1,
         });
     }
     let (cam, aspect) = match camera {
@@ -380,10 +388,7 @@ pub fn scene_from_asset(path: &Path) -> Result<SceneDesc> {
     if let Some(a) = aspect.filter(|a| a.is_finite() && *a > 0.05 && *a < 20.0) {
         desc.render.height = ((desc.render.width as f32 / a).round() as u32).max(1);
     }
-    desc.lights = lights
-        .into_iter()
-        .map(|l| l.into_light(bounds))
-        .collect();
+    desc.lights = lights.into_iter().map(|l| l.into_light(bounds)).collect();
     if desc.lights.is_empty() {
         desc.lights.push(default_light(&cam, bounds));
     }

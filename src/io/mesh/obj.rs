@@ -65,12 +65,15 @@ pub fn load(path: &Path, options: MeshOptions) -> Result<LoadedMesh> {
     Ok(LoadedMesh { mesh, warnings })
 }
 
+/// Supplies the named materials of `mtllib NAME` (warnings go to the vector).
+pub type MaterialLibraries<'a> = dyn FnMut(&str, &mut Vec<String>) -> Vec<(String, Material)> + 'a;
+
 /// Parses OBJ text; `libraries(name)` supplies the materials of `mtllib name`. Returns the
 /// mesh (not yet repaired) and the number of faces with fewer than 3 vertices skipped.
 pub fn parse_obj(
     path: &Path,
     bytes: &[u8],
-    libraries: &mut dyn FnMut(&str, &mut Vec<String>) -> Vec<(String, Material)>,
+    libraries: &mut MaterialLibraries,
     warnings: &mut Vec<String>,
 ) -> Result<(Mesh, usize)> {
     let mut positions: Vec<Vec3> = Vec::new();
@@ -98,7 +101,10 @@ pub fn parse_obj(
                 continue;
             }
             let lossy = String::from_utf8_lossy(raw);
-            if matches!(lossy.split_whitespace().next(), Some("v" | "vt" | "vn" | "f")) {
+            if matches!(
+                lossy.split_whitespace().next(),
+                Some("v" | "vt" | "vn" | "f")
+            ) {
                 return Err(err("line is not valid UTF-8 text".into()));
             }
             continue;
@@ -116,7 +122,8 @@ pub fn parse_obj(
                     if count == 7 {
                         return Err(err("`v` has more than 7 numbers".into()));
                     }
-                    n[count] = parse_f32(w).ok_or_else(|| err(format!("bad number `{w}` in `v`")))?;
+                    n[count] =
+                        parse_f32(w).ok_or_else(|| err(format!("bad number `{w}` in `v`")))?;
                     count += 1;
                 }
                 match count {
@@ -137,7 +144,8 @@ pub fn parse_obj(
                 let mut n = [0.0f32; 2];
                 let mut count = 0;
                 for w in words.by_ref().take(2) {
-                    n[count] = parse_f32(w).ok_or_else(|| err(format!("bad number `{w}` in `vt`")))?;
+                    n[count] =
+                        parse_f32(w).ok_or_else(|| err(format!("bad number `{w}` in `vt`")))?;
                     count += 1;
                 }
                 if count == 0 {
@@ -149,7 +157,8 @@ pub fn parse_obj(
                 let mut n = [0.0f32; 3];
                 let mut count = 0;
                 for w in words.by_ref().take(3) {
-                    n[count] = parse_f32(w).ok_or_else(|| err(format!("bad number `{w}` in `vn`")))?;
+                    n[count] =
+                        parse_f32(w).ok_or_else(|| err(format!("bad number `{w}` in `vn`")))?;
                     count += 1;
                 }
                 if count != 3 {
@@ -215,7 +224,10 @@ pub fn parse_obj(
 
     // Lay out one vertex per distinct corner.
     let n = corner_keys.len();
-    mesh.positions = corner_keys.iter().map(|k| positions[k[0] as usize]).collect();
+    mesh.positions = corner_keys
+        .iter()
+        .map(|k| positions[k[0] as usize])
+        .collect();
     if any_vt {
         mesh.uvs = corner_keys
             .iter()
@@ -352,7 +364,9 @@ pub fn parse_mtl(
             "Ns" => number().map(|x| e.ns = x.max(0.0)).is_some(),
             "Ni" => number().filter(|x| *x > 0.0).map(|x| e.ni = x).is_some(),
             "d" => number().map(|x| e.d = Some(x.clamp(0.0, 1.0))).is_some(),
-            "Tr" => number().map(|x| e.d = Some(1.0 - x.clamp(0.0, 1.0))).is_some(),
+            "Tr" => number()
+                .map(|x| e.d = Some(1.0 - x.clamp(0.0, 1.0)))
+                .is_some(),
             "illum" => number().map(|x| e.illum = x as i32).is_some(),
             "map_Kd" => match texture_name(&rest) {
                 Some(name) => {

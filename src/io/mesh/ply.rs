@@ -167,7 +167,10 @@ fn parse_header(path: &Path, bytes: &[u8]) -> Result<Header> {
             ["comment" | "obj_info", ..] => {}
             ["format", f, version] => {
                 if *version != "1.0" {
-                    return Err(err_line(line_no, format!("unsupported PLY version {version}")));
+                    return Err(err_line(
+                        line_no,
+                        format!("unsupported PLY version {version}"),
+                    ));
                 }
                 format = Some(match *f {
                     "ascii" => Format::Ascii,
@@ -192,7 +195,10 @@ fn parse_header(path: &Path, bytes: &[u8]) -> Result<Header> {
                     return Err(err_line(line_no, format!("unknown type in `{line}`")));
                 };
                 if c.is_float() {
-                    return Err(err_line(line_no, "a list count must be an integer type".into()));
+                    return Err(err_line(
+                        line_no,
+                        "a list count must be an integer type".into(),
+                    ));
                 }
                 elements
                     .last_mut()
@@ -209,7 +215,12 @@ fn parse_header(path: &Path, bytes: &[u8]) -> Result<Header> {
                     .properties
                     .push((name.to_string(), Property::Scalar(t)));
             }
-            _ => return Err(err_line(line_no, format!("cannot read header line `{line}`"))),
+            _ => {
+                return Err(err_line(
+                    line_no,
+                    format!("cannot read header line `{line}`"),
+                ));
+            }
         }
     }
     let format = format.ok_or_else(|| MeshFileError::new(path, "header has no `format` line"))?;
@@ -231,7 +242,11 @@ struct VertexLayout {
 
 impl VertexLayout {
     fn of(e: &Element) -> VertexLayout {
-        let find = |names: &[&str]| e.properties.iter().position(|(n, _)| names.contains(&n.as_str()));
+        let find = |names: &[&str]| {
+            e.properties
+                .iter()
+                .position(|(n, _)| names.contains(&n.as_str()))
+        };
         VertexLayout {
             position: [find(&["x"]), find(&["y"]), find(&["z"])],
             normal: [find(&["nx"]), find(&["ny"]), find(&["nz"])],
@@ -254,7 +269,10 @@ trait Reader {
     /// Position for error messages.
     fn location(&self, path: &Path) -> MeshFileError;
     fn scalar(&mut self, t: Scalar) -> std::result::Result<f64, String>;
-    fn remaining_hint(&self) -> usize;
+    /// Bytes left to read.
+    fn remaining(&self) -> usize;
+    /// The fewest bytes one value of type `t` can take.
+    fn min_bytes(&self, t: Scalar) -> usize;
 }
 
 struct Binary<'a> {
@@ -278,8 +296,11 @@ impl Reader for Binary<'_> {
             None => Err("the file ends early (truncated data)".into()),
         }
     }
-    fn remaining_hint(&self) -> usize {
+    fn remaining(&self) -> usize {
         self.bytes.len().saturating_sub(self.pos)
+    }
+    fn min_bytes(&self, t: Scalar) -> usize {
+        t.size()
     }
 }
 
@@ -311,16 +332,20 @@ impl Reader for Ascii<'_> {
         }
         let word = std::str::from_utf8(&b[start..self.pos]).unwrap_or("");
         let v: f64 = if t.is_float() {
-            word.parse().map_err(|_| format!("`{word}` is not a number"))?
+            word.parse()
+                .map_err(|_| format!("`{word}` is not a number"))?
         } else {
             word.parse::<i64>()
                 .map_err(|_| format!("`{word}` is not an integer"))? as f64
         };
         Ok(v)
     }
-    fn remaining_hint(&self) -> usize {
-        // Each ASCII value takes at least two bytes ("0 ").
-        self.bytes.len().saturating_sub(self.pos) / 2
+    fn remaining(&self) -> usize {
+        // The last value may end the file without a separator.
+        self.bytes.len().saturating_sub(self.pos) + 1
+    }
+    fn min_bytes(&self, _t: Scalar) -> usize {
+        2 // a digit and a separator
     }
 }
 
@@ -371,12 +396,12 @@ fn read_body<R: Reader>(path: &Path, header: &Header, r: &mut R) -> Result<(Mesh
             .properties
             .iter()
             .map(|(_, p)| match p {
-                Property::Scalar(t) => t.size(),
-                Property::List(c, _) => c.size(),
+                Property::Scalar(t) => r.min_bytes(*t),
+                Property::List(c, _) => r.min_bytes(*c),
             })
             .sum::<usize>()
             .max(1);
-        let fits = (r.remaining_hint() / min_size) as u64;
+        let fits = (r.remaining() / min_size) as u64;
         if e.count > fits {
             return Err(fail(
                 r,
@@ -389,13 +414,15 @@ fn read_body<R: Reader>(path: &Path, header: &Header, r: &mut R) -> Result<(Mesh
         let count = e.count as usize;
         let layout = VertexLayout::of(e);
         let has = |slots: &[Option<usize>]| slots.iter().all(Option::is_some);
-        let index_list = e
-            .properties
-            .iter()
-            .position(|(n, p)| matches!(p, Property::List(..)) && (n == "vertex_indices" || n == "vertex_index"));
+        let index_list = e.properties.iter().position(|(n, p)| {
+            matches!(p, Property::List(..)) && (n == "vertex_indices" || n == "vertex_index")
+        });
         if is_vertex {
             if !has(&layout.position) {
-                return Err(MeshFileError::new(path, "the vertex element has no x, y, z properties"));
+                return Err(MeshFileError::new(
+                    path,
+                    "the vertex element has no x, y, z properties",
+                ));
             }
             mesh.positions.reserve(count);
             if has(&layout.normal) {
@@ -409,7 +436,10 @@ fn read_body<R: Reader>(path: &Path, header: &Header, r: &mut R) -> Result<(Mesh
             }
         }
         if is_face && index_list.is_none() {
-            return Err(MeshFileError::new(path, "the face element has no vertex_indices list"));
+            return Err(MeshFileError::new(
+                path,
+                "the face element has no vertex_indices list",
+            ));
         }
         if is_face {
             mesh.triangles.reserve(count);
@@ -443,7 +473,9 @@ fn read_body<R: Reader>(path: &Path, header: &Header, r: &mut R) -> Result<(Mesh
                                 if !(v >= 0.0 && v < u32::MAX as f64) || v.fract() != 0.0 {
                                     return Err(fail(
                                         r,
-                                        format!("face {element_index} has vertex index {v}, which is not a valid index"),
+                                        format!(
+                                            "face {element_index} has vertex index {v}, which is not a valid index"
+                                        ),
                                     ));
                                 }
                                 poly.push(v as u32);
@@ -461,7 +493,8 @@ fn read_body<R: Reader>(path: &Path, header: &Header, r: &mut R) -> Result<(Mesh
                     mesh.normals.push(Vec3::new(get(x), get(y), get(z)));
                 }
                 if has(&layout.uv) {
-                    mesh.uvs.push(Vec2::new(get(layout.uv[0]), get(layout.uv[1])));
+                    mesh.uvs
+                        .push(Vec2::new(get(layout.uv[0]), get(layout.uv[1])));
                 }
                 if has(&layout.color) {
                     let mut c = [0.0f32; 3];

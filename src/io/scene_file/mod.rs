@@ -54,8 +54,7 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<SceneDesc> {
     if let Some(v) = root.get("objects") {
         for item in array(&src, v, "objects", "an array of tables ([[objects]])")? {
             let table = Table::new(&src, item, "[[objects]] entry")?;
-            desc.objects
-                .push(objects::read_object(table, &names, &mut desc.materials)?);
+            objects::read_object_into(table, &names, &mut desc)?;
         }
     }
     root.finish()?;

@@ -1,18 +1,125 @@
 //! `[[objects]]` entries: the shape keys of each `type`, `material` and `transform`.
+//!
+//! Meshes (`type = "mesh"`, `type = "instance"`):
+//!
+//! | key | type | default | meaning |
+//! |---|---|---|---|
+//! | `file` | string | required (mesh) | `.obj`, `.ply`, `.gltf` or `.glb`, relative to the scene file |
+//! | `smooth` | boolean | the file's normals if any | `true`: smooth shading, normals computed if absent; `false`: flat |
+//! | `of` | string | required (instance) | the `name` of an earlier mesh object to place again |
+//! | `material` | name or table | the file's materials | one material for every face, overriding the file's |
+//! | `transform`, `name` | as for shapes | | |
 
 use super::error::suggest;
 use super::materials::{Named, read_material};
 use super::reader::{Result, Table, Value, array, fmt_vec, numbers, type_name, vec3};
 use crate::geometry::{Cone, Cuboid, Cylinder, Disk, Plane, Shape, Sphere, Triangle};
+use crate::io::mesh::{MeshOptions, load_mesh};
 use crate::math::{Transform, Vec3};
-use crate::scene::ObjectDesc;
+use crate::scene::{MeshObjectDesc, ObjectDesc, SceneDesc};
 use crate::shading::Material;
 use glam::{Affine3A, Mat4, Quat};
+use std::sync::Arc;
 use toml::de::DeValue;
 
-const SHAPES: [&str; 7] = [
-    "sphere", "plane", "box", "cylinder", "cone", "disk", "triangle",
+const SHAPES: [&str; 9] = [
+    "sphere", "plane", "box", "cylinder", "cone", "disk", "triangle", "mesh", "instance",
 ];
+
+/// Reads one `[[objects]]` entry into `desc`: a shape into `desc.objects`, a mesh or an
+/// instance into `desc.meshes` (loader warnings into `desc.warnings`).
+pub fn read_object_into(t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()> {
+    match t.string("type")? {
+        Some(("mesh", _)) => read_mesh(t, named, desc),
+        Some(("instance", _)) => read_instance(t, named, desc),
+        _ => {
+            let obj = read_object(t, named, &mut desc.materials)?;
+            desc.objects.push(obj);
+            Ok(())
+        }
+    }
+}
+
+fn read_mesh(mut t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()> {
+    t.what = "mesh object".into();
+    let (file, file_span) = t
+        .string("file")?
+        .ok_or_else(|| t.missing("file", "a .obj, .ply, .gltf or .glb file"))?;
+    let smooth = match t.get("smooth") {
+        None => None,
+        Some(_) => Some(t.boolean("smooth", true)?),
+    };
+    let name = t.string("name")?.map(|(s, _)| s.to_string());
+    let material = match t.get("material") {
+        None => None,
+        Some(_) => Some(read_material_ref(&t, named, &mut desc.materials)?),
+    };
+    let transform = match t.get("transform") {
+        None => None,
+        Some(v) => Some(read_transform(&t, v)?),
+    };
+    t.finish()?;
+    // Relative to the scene file, as a user reading the scene expects.
+    let base = t.src.path.parent().unwrap_or(std::path::Path::new(""));
+    let loaded = load_mesh(&base.join(file), MeshOptions { smooth })
+        .map_err(|e| t.error(file_span.clone(), format!("cannot load mesh: {e}")))?;
+    desc.warnings.extend(loaded.warnings);
+    desc.meshes.push(MeshObjectDesc {
+        name,
+        mesh: Arc::new(loaded.mesh),
+        transform,
+        material,
+        shared: false,
+    });
+    Ok(())
+}
+
+fn read_instance(mut t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()> {
+    t.what = "instance object".into();
+    let (of, of_span) = t
+        .string("of")?
+        .ok_or_else(|| t.missing("of", "the name of an earlier mesh object"))?;
+    let Some(k) = desc
+        .meshes
+        .iter()
+        .position(|m| m.name.as_deref() == Some(of))
+    else {
+        let names: Vec<&str> = desc
+            .meshes
+            .iter()
+            .filter_map(|m| m.name.as_deref())
+            .collect();
+        let e = t.error(
+            of_span,
+            format!("no mesh object named `{of}` before this instance"),
+        );
+        return Err(match suggest(of, names.iter().copied()) {
+            Some(s) => e.with_help(format!("did you mean `{s}`?")),
+            None => e.with_help("give the mesh object a `name` and place it earlier in the file"),
+        });
+    };
+    let name = t.string("name")?.map(|(s, _)| s.to_string());
+    let material = match t.get("material") {
+        None => desc.meshes[k].material,
+        Some(_) => Some(read_material_ref(&t, named, &mut desc.materials)?),
+    };
+    let transform = match t.get("transform") {
+        None => None,
+        Some(v) => Some(read_transform(&t, v)?),
+    };
+    t.finish()?;
+    // Both keep the one copy of the vertices; each moves rays into it by its transform.
+    desc.meshes[k].shared = true;
+    let mesh = desc.meshes[k].mesh.clone();
+    desc.meshes.push(MeshObjectDesc {
+        name,
+        mesh,
+        transform,
+        material,
+        shared: true,
+    });
+    Ok(())
+}
 
 pub fn read_object(
     mut t: Table,
