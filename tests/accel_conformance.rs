@@ -89,7 +89,7 @@ fn random_shape(r: &mut Random, c: Vec3, s: f32) -> Shape {
 
 fn random_transform(r: &mut Random) -> Transform {
     let scale = Vec3::new(r.f(0.3, 2.0), r.f(0.3, 2.0), r.f(0.3, 2.0));
-    let rotation = Quat::from_axis_angle(r.dir(), r.f(0.0, 6.28));
+    let rotation = Quat::from_axis_angle(r.dir(), r.f(0.0, std::f32::consts::TAU));
     let m = Affine3A::from_scale_rotation_translation(scale, rotation, r.point(1.0));
     Transform::new(m).expect("non-zero scales are invertible")
 }

@@ -174,7 +174,7 @@ fn data_uri(bytes: &[u8]) -> String {
 /// The GLB container around a JSON text and a BIN chunk.
 fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
     let mut j = json.as_bytes().to_vec();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let total = 12 + 8 + j.len() + 8 + bin.len();

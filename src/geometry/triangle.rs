@@ -29,10 +29,10 @@ impl Triangle {
         let mut normal = e1.cross(e2).normalize();
         debug_assert!(normal.is_finite(), "degenerate triangle");
         let normals = normals.map(|n| Box::new(n.map(|n| n.normalize())));
-        if let Some(n) = &normals {
-            if normal.dot(n[0] + n[1] + n[2]) < 0.0 {
-                normal = -normal;
-            }
+        if let Some(n) = &normals
+            && normal.dot(n[0] + n[1] + n[2]) < 0.0
+        {
+            normal = -normal;
         }
         Self {
             v0: v[0],

@@ -20,10 +20,17 @@ use crate::shading::{LightSample, PhongTerms, optics, phong_light};
 
 /// The transparent objects a ray is inside, innermost last, with their indices.
 /// Holds up to 8 levels of nesting; deeper entries are not recorded.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct MediumStack {
     entries: [(u32, f32); 8],
     len: u8,
+}
+
+/// Equal when the entered objects are; slots past `len` are stale and do not count.
+impl PartialEq for MediumStack {
+    fn eq(&self, other: &Self) -> bool {
+        self.entries[..self.len as usize] == other.entries[..other.len as usize]
+    }
 }
 
 impl MediumStack {

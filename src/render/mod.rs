@@ -6,6 +6,7 @@ pub mod aov;
 pub mod explain;
 pub mod fast;
 pub mod film;
+pub mod heatmap;
 pub mod integrator;
 pub mod renderer;
 pub mod sampler;

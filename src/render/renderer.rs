@@ -43,6 +43,9 @@ pub fn render(scene: &Scene, options: &RenderOptions) -> RenderOutput {
     }
 }
 
+/// A finished tile: its corner, its pixels row by row, and what tracing it cost.
+type TileResult = (u32, u32, Vec<Color>, RayStats);
+
 fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
     let start = Instant::now();
     let (w, h) = (scene.settings.width, scene.settings.height);
@@ -51,7 +54,7 @@ fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
         .collect();
     let done = AtomicUsize::new(0);
     let total = tiles.len();
-    let results: Vec<Option<(u32, u32, Vec<Color>, RayStats)>> = tiles
+    let results: Vec<Option<TileResult>> = tiles
         .par_iter()
         .map(|&(x0, y0)| {
             if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {

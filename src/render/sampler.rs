@@ -7,7 +7,7 @@ use crate::math::Rng;
 /// The strata grid for `n` samples: `nx · ny = n`, `nx ≤ ny`, as square as possible.
 pub fn strata(n: u32) -> (u32, u32) {
     let mut nx = (n as f64).sqrt() as u32;
-    while nx > 1 && n % nx != 0 {
+    while nx > 1 && !n.is_multiple_of(nx) {
         nx -= 1;
     }
     let nx = nx.max(1);
@@ -43,7 +43,7 @@ mod tests {
         assert_eq!(strata(6), (2, 3));
         assert_eq!(strata(7), (1, 7));
         let mut rng = Rng::new(9);
-        let mut cells = vec![0; 16];
+        let mut cells = [0; 16];
         for_each_sample(16, &mut rng, |sx, sy| {
             assert!((0.0..1.0).contains(&sx) && (0.0..1.0).contains(&sy));
             cells[(sy * 4.0) as usize * 4 + (sx * 4.0) as usize] += 1;

@@ -41,13 +41,22 @@ pub enum BuildError {
 /// The largest coordinate magnitude among the bounded objects, the camera and the planes'
 /// points: rounding errors of hit points scale with it.
 fn spawn_scale(bounds: &Aabb, camera: &crate::camera::CameraDesc, planes: &[Primitive]) -> f32 {
-    let mut s = camera.position.abs().max_element().max(camera.look_at.abs().max_element());
+    let mut s = camera
+        .position
+        .abs()
+        .max_element()
+        .max(camera.look_at.abs().max_element());
     if !bounds.is_empty() {
-        s = s.max(bounds.min.abs().max_element()).max(bounds.max.abs().max_element());
+        s = s
+            .max(bounds.min.abs().max_element())
+            .max(bounds.max.abs().max_element());
     }
     for p in planes {
         if let Shape::Plane(plane) = &p.shape {
-            let point = p.transform.as_ref().map_or(plane.point, |t| t.point_to_world(plane.point));
+            let point = p
+                .transform
+                .as_ref()
+                .map_or(plane.point, |t| t.point_to_world(plane.point));
             s = s.max(point.abs().max_element());
         }
     }

@@ -159,6 +159,9 @@ mod tests {
         assert_eq!(p.color_at(Vec3::ZERO, Vec3::Y), Color::new(1.0, 0.5, 0.0));
         // Procedural patterns ignore uv.
         let s = Pattern::new(PatternKind::Stripes, [A, B], 0.5);
-        assert_eq!(s.color_at_uv(Vec3::new(0.25, 0.0, 0.0), Vec3::Z, Vec2::ONE), A);
+        assert_eq!(
+            s.color_at_uv(Vec3::new(0.25, 0.0, 0.0), Vec3::Z, Vec2::ONE),
+            A
+        );
     }
 }

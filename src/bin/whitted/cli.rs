@@ -25,6 +25,10 @@ pub enum Command {
         /// The scene file (TOML).
         scene: PathBuf,
     },
+    /// Print the ray tree of one pixel: every ray, hit, light and weight behind its colour.
+    Explain(crate::explain::ExplainArgs),
+    /// Benchmarks: `bench frames SCENE` times the fast frame path.
+    Bench(crate::bench::BenchArgs),
 }
 
 #[derive(Args, Debug, Default)]
@@ -52,4 +56,13 @@ pub struct RenderArgs {
     /// Acceleration structure.
     #[arg(long)]
     pub accel: Option<AccelKind>,
+    /// Also write a false-colour image of primitive intersection tests per pixel, with a
+    /// colour-scale legend (a second pass over the image; any output format).
+    #[arg(long, value_name = "IMAGE")]
+    pub heatmap: Option<std::path::PathBuf>,
+    /// Also write an AOV beside the output as NAME.png (false colour) and NAME.exr (raw):
+    /// depth, normal, albedo, object-id, material-id, tree-depth, tests, shadow-rays.
+    /// Repeatable.
+    #[arg(long, value_name = "NAME")]
+    pub aov: Vec<whitted::render::aov::AovKind>,
 }

@@ -1,7 +1,9 @@
 //! The `whitted` command: a thin layer over the library. Flags are checked, the scene is
 //! loaded and built, rendered with a progress bar, and written atomically.
 
+mod bench;
 mod cli;
+mod explain;
 
 use anyhow::Context;
 use clap::Parser;
@@ -52,6 +54,8 @@ fn main() -> ExitCode {
         }),
         Some(Command::Render(args)) => run_render(args),
         Some(Command::Validate { scene }) => run_validate(&scene),
+        Some(Command::Explain(args)) => explain::run_explain(args),
+        Some(Command::Bench(args)) => bench::run_bench(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),
@@ -113,6 +117,10 @@ fn run_validate(path: &Path) -> Result<u8, Failure> {
 fn run_render(args: RenderArgs) -> Result<u8, Failure> {
     // Check the output name before spending time on the render.
     ImageFormat::from_path(&args.output).map_err(input_error)?;
+    if let Some(h) = &args.heatmap {
+        ImageFormat::from_path(h).map_err(input_error)?;
+    }
+    explain::check_aovs(&args.aov, &args.output)?;
     let mut desc = load(args.scene.as_deref())?;
     let r = &mut desc.render;
     r.width = args.width.unwrap_or(r.width);
@@ -149,6 +157,10 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
         .with_context(|| "the render was not saved".to_string())?;
     if out.complete {
         eprintln!("wrote {}", args.output.display());
+        if let Some(h) = &args.heatmap {
+            write_heatmap(&scene, h, args.threads)?;
+        }
+        explain::write_aovs(&scene, &args.aov, &args.output, args.threads)?;
         Ok(0)
     } else {
         eprintln!(
@@ -157,6 +169,23 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
         );
         Ok(EXIT_INTERRUPTED)
     }
+}
+
+/// The `--heatmap` pass: primitive tests per pixel, counted by tracing the image again.
+fn write_heatmap(scene: &Scene, path: &Path, threads: Option<u32>) -> Result<(), Failure> {
+    use whitted::render::heatmap::{count_tests, heatmap_image};
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0) as usize)
+        .build()?;
+    let counts = pool.install(|| count_tests(scene));
+    write_image(path, &heatmap_image(&counts)).context("the heatmap was not saved")?;
+    eprintln!(
+        "wrote {} (primitive tests per pixel: mean {:.1}, max {})",
+        path.display(),
+        counts.mean(),
+        counts.max()
+    );
+    Ok(())
 }
 
 fn progress_bar() -> Option<ProgressBar> {

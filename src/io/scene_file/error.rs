@@ -14,7 +14,8 @@ pub struct SceneFileError {
     /// A suggestion such as "did you mean `radius`?".
     pub help: Option<String>,
     /// The offending line and the span under it to underline (character columns).
-    snippet: Option<(String, usize, usize)>,
+    /// Boxed to keep `Result<_, SceneFileError>` small on the happy path.
+    snippet: Option<Box<(String, usize, usize)>>,
 }
 
 impl std::error::Error for SceneFileError {}
@@ -50,7 +51,7 @@ impl SceneFileError {
             location: Some((line_no, col)),
             message: message.into(),
             help: None,
-            snippet: Some((text, col, width)),
+            snippet: Some(Box::new((text, col, width))),
         }
     }
 
@@ -67,7 +68,8 @@ impl fmt::Display for SceneFileError {
             Some((line, col)) => writeln!(f, "{path}:{line}:{col}: {}", self.message)?,
             None => writeln!(f, "{path}: {}", self.message)?,
         }
-        if let (Some((text, col, width)), Some((line, _))) = (&self.snippet, self.location) {
+        if let (Some(snippet), Some((line, _))) = (&self.snippet, self.location) {
+            let (text, col, width) = &**snippet;
             let gutter = line.to_string().len();
             writeln!(f, "{:gutter$} |", "")?;
             writeln!(f, "{line} | {text}")?;

@@ -117,9 +117,10 @@ fn read_camera(t: &Table, render: &RenderSettings) -> Result<CameraDesc> {
 }
 
 fn read_light(t: &Table) -> Result<Light> {
-    match t.choice("type", &["point"], |s| (s == "point").then_some(()))? {
-        None => return Err(t.missing("type", "\"point\"")),
-        Some(()) => {}
+    if t.choice("type", &["point"], |s| (s == "point").then_some(()))?
+        .is_none()
+    {
+        return Err(t.missing("type", "\"point\""));
     }
     let light = Light::Point(PointLight {
         position: t.req_vec3("position")?,

@@ -239,7 +239,8 @@ fn points3(t: &Table, key: &'static str, v: &Value) -> Result<[Vec3; 3]> {
 fn read_triangle(t: &Table) -> Result<Shape> {
     let v = t.required("vertices", "3 points [[x, y, z], [x, y, z], [x, y, z]]")?;
     let vertices = points3(t, "vertices", v)?;
-    if !(Triangle::double_area(&vertices) > 0.0) {
+    // Written so that a NaN area is rejected too.
+    if Triangle::double_area(&vertices).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(t.error(v.span(), "triangle `vertices` are collinear (zero area)"));
     }
     let normals = match t.get("normals") {

@@ -530,7 +530,7 @@ fn surface_of<L: Lanes>(
         FastShape::Sphere { center, radius } => {
             let c = V3::splat(center);
             let p = (o + d.scale(t)) - c;
-            let n = p.div(p.dot(p).sqrt());
+            let n = p.div_lanes(p.dot(p).sqrt());
             let point = c + n.scale(L::splat(radius));
             merge(s, point, n, point);
         }
@@ -652,7 +652,7 @@ fn pattern_color<L: Lanes>(pat: &Pattern, p: V3<L>, n: V3<L>) -> V3<L> {
         return V3::splat(c0);
     }
     let size = L::splat(pat.size);
-    let q = (p - n.scale(L::splat(pat.size * 1e-4))).div(size);
+    let q = (p - n.scale(L::splat(pat.size * 1e-4))).div_lanes(size);
     // `cell.rem_euclid(2.0) >= 1.0` for the whole numbers these cells are.
     let pick = |cell: L| {
         let two = L::splat(2.0);
@@ -856,7 +856,7 @@ fn trace_chunk<L: Lanes>(
             Falloff::Quadratic => L::splat(1.0) / (distance * distance),
         };
         let intensity = V3::splat(l.color).scale(scale);
-        let dir = to.div(distance);
+        let dir = to.div_lanes(distance);
         // A light behind the geometric surface would only reach it through the solid.
         let facing = seen
             .and_not(n_geo.dot(dir).le(zero))

@@ -272,7 +272,7 @@ impl<L: Lanes> V3<L> {
         V3::new(self.x * s, self.y * s, self.z * s)
     }
     #[inline(always)]
-    pub fn div(self, s: L) -> Self {
+    pub fn div_lanes(self, s: L) -> Self {
         V3::new(self.x / s, self.y / s, self.z / s)
     }
     /// glam's `normalize`: times the reciprocal of the length.
