@@ -87,19 +87,29 @@ impl RayBatch {
     fn chunk<L: Lanes>(&self, c: usize) -> Chunk<L> {
         let start = c * N;
         let n = (self.len() - start).min(N);
-        let get = |v: &[f32]| -> L {
+        #[inline(always)]
+        fn get<L: Lanes>(v: &[f32], start: usize, n: usize) -> L {
             let mut a = [v[start]; N];
             a[..n].copy_from_slice(&v[start..start + n]);
             L::from_array(a)
-        };
+        }
+
         let mut pixel = [0u32; N];
         let mut media = [0u32; N];
         pixel[..n].copy_from_slice(&self.pixel[start..start + n]);
         media[..n].copy_from_slice(&self.media[start..start + n]);
         Chunk {
-            o: V3::new(get(&self.ox), get(&self.oy), get(&self.oz)),
-            d: V3::new(get(&self.dx), get(&self.dy), get(&self.dz)),
-            weight: get(&self.weight),
+            o: V3::new(
+                get(&self.ox, start, n),
+                get(&self.oy, start, n),
+                get(&self.oz, start, n),
+            ),
+            d: V3::new(
+                get(&self.dx, start, n),
+                get(&self.dy, start, n),
+                get(&self.dz, start, n),
+            ),
+            weight: get(&self.weight, start, n),
             pixel,
             media,
             valid: L::Mask::from_bits((1 << n) - 1),
@@ -277,12 +287,13 @@ fn cylinder_t<L: Lanes>(
     let ordered = t0.le(t1);
     let lo = L::select(ordered, t0, t1);
     let hi = L::select(ordered, t1, t0);
-    let on_side = |t: L| {
+    #[inline(always)]
+    fn on_side<L: Lanes>(t: L, qa: L, da: L, h: L, t_max: L) -> L::Mask {
         let s = qa + t * da;
-        t.gt(zero) & t.lt(t_max) & s.ge(zero) & s.le(h)
-    };
-    let ok_lo = solvable & on_side(lo);
-    let ok_hi = solvable & on_side(hi);
+        t.gt(L::zero()) & t.lt(t_max) & s.ge(L::zero()) & s.le(h)
+    }
+    let ok_lo = solvable & on_side(lo, qa, da, h, t_max);
+    let ok_hi = solvable & on_side(hi, qa, da, h, t_max);
     let mut best = L::select(ok_lo, lo, L::select(ok_hi, hi, t_max));
     let mut found = ok_lo | ok_hi;
     let mut part = L::splat(SIDE);
@@ -514,13 +525,17 @@ fn surface_of<L: Lanes>(
     s: &mut Surfaces<L>,
 ) {
     let (o, d, t) = (c.o, c.d, hits.t);
-    let merge = |s: &mut Surfaces<L>, p: V3<L>, n: V3<L>, pp: V3<L>| {
+    // Functions rather than closures throughout the kernels: a closure cannot be
+    // `#[inline(always)]`, and one compiled out of line loses the AVX2 entry point's
+    // target features, so every intrinsic inside becomes a call.
+    #[inline(always)]
+    fn merge<L: Lanes>(s: &mut Surfaces<L>, m: L::Mask, p: V3<L>, n: V3<L>, pp: V3<L>) {
         s.point = V3::select(m, p, s.point);
         s.normal = V3::select(m, n, s.normal);
         s.shading_normal = V3::select(m, n, s.shading_normal);
         s.pattern_point = V3::select(m, pp, s.pattern_point);
         s.shadow_point = V3::select(m, p, s.shadow_point);
-    };
+    }
     let shape = if job.compiled.brute_force {
         job.compiled.shapes[k as usize]
     } else {
@@ -532,13 +547,13 @@ fn surface_of<L: Lanes>(
             let p = (o + d.scale(t)) - c;
             let n = p.div_lanes(p.dot(p).sqrt());
             let point = c + n.scale(L::splat(radius));
-            merge(s, point, n, point);
+            merge(s, m, point, n, point);
         }
         FastShape::Plane { point, normal } => {
             let nn = V3::splat(normal);
             let p = o + d.scale(t);
             let p = p - nn.scale((p - V3::splat(point)).dot(nn));
-            merge(s, p, nn, p);
+            merge(s, m, p, nn, p);
         }
         FastShape::Cuboid {
             min,
@@ -577,11 +592,11 @@ fn surface_of<L: Lanes>(
             let p = V3::new(pn[0], pn[1], pn[2]);
             let n = V3::new(nn[0], nn[1], nn[2]);
             match placement {
-                None => merge(s, p, n, p),
+                None => merge(s, m, p, n, p),
                 Some(pl) => {
                     let wp = apply(&pl.world_from_object, p, true);
                     let wn = apply(&pl.normal_to_world, n, false).normalize();
-                    merge(s, wp, wn, p);
+                    merge(s, m, wp, wn, p);
                 }
             }
         }
@@ -605,7 +620,7 @@ fn surface_of<L: Lanes>(
             let is_top = part.gt(L::splat(1.5));
             let point = V3::select(is_side, side_p, V3::select(is_top, top_p, base_p));
             let n = V3::select(is_side, radial, V3::select(is_top, ax, -ax));
-            merge(s, point, n, point);
+            merge(s, m, point, n, point);
         }
         FastShape::Scalar => {
             let mut p = s.point.to_arrays();
@@ -654,15 +669,16 @@ fn pattern_color<L: Lanes>(pat: &Pattern, p: V3<L>, n: V3<L>) -> V3<L> {
     let size = L::splat(pat.size);
     let q = (p - n.scale(L::splat(pat.size * 1e-4))).div_lanes(size);
     // `cell.rem_euclid(2.0) >= 1.0` for the whole numbers these cells are.
-    let pick = |cell: L| {
+    #[inline(always)]
+    fn pick<L: Lanes>(cell: L, c0: Vec3, c1: Vec3) -> V3<L> {
         let two = L::splat(2.0);
         let r = cell - two * (cell / two).floor();
         V3::select(r.ge(L::splat(1.0)), V3::splat(c1), V3::splat(c0))
-    };
+    }
     match pat.kind {
-        PatternKind::Checker => pick(q.x.floor() + q.y.floor() + q.z.floor()),
-        PatternKind::Stripes => pick(q.x.floor()),
-        PatternKind::Rings => pick((q.x * q.x + q.z * q.z).sqrt().floor()),
+        PatternKind::Checker => pick(q.x.floor() + q.y.floor() + q.z.floor(), c0, c1),
+        PatternKind::Stripes => pick(q.x.floor(), c0, c1),
+        PatternKind::Rings => pick((q.x * q.x + q.z * q.z).sqrt().floor(), c0, c1),
         PatternKind::Gradient => {
             let f = q.x - q.x.floor();
             let one = L::splat(1.0);
@@ -691,7 +707,10 @@ fn merge_material<L: Lanes>(
     s: &Surfaces<L>,
     out: &mut MaterialLanes<L>,
 ) {
-    let sel = |v: f32, old: L| L::select(m, L::splat(v), old);
+    #[inline(always)]
+    fn sel<L: Lanes>(m: L::Mask, v: f32, old: L) -> L {
+        L::select(m, L::splat(v), old)
+    }
     // `Material::surface_color`: the pattern (an image by uv, lane by lane) times the tint.
     let color = if mat.pattern.texture.is_some() && mat.pattern.kind == PatternKind::Texture {
         let mut c = [Vec3::ZERO; N];
@@ -704,13 +723,13 @@ fn merge_material<L: Lanes>(
         pattern_color(&mat.pattern, s.pattern_point, s.normal)
     };
     out.color = V3::select(m, color * s.tint, out.color);
-    out.ambient = sel(mat.ambient, out.ambient);
-    out.diffuse = sel(mat.diffuse, out.diffuse);
-    out.specular = sel(mat.specular, out.specular);
-    out.shininess = sel(mat.shininess, out.shininess);
-    out.reflection = sel(mat.reflection, out.reflection);
-    out.transmission = sel(mat.transmission, out.transmission);
-    out.ior = sel(mat.ior, out.ior);
+    out.ambient = sel(m, mat.ambient, out.ambient);
+    out.diffuse = sel(m, mat.diffuse, out.diffuse);
+    out.specular = sel(m, mat.specular, out.specular);
+    out.shininess = sel(m, mat.shininess, out.shininess);
+    out.reflection = sel(m, mat.reflection, out.reflection);
+    out.transmission = sel(m, mat.transmission, out.transmission);
+    out.ior = sel(m, mat.ior, out.ior);
 }
 
 // ---- the integrator ----
@@ -937,9 +956,12 @@ fn trace_chunk<L: Lanes>(
     let mirror = hit & k_r.gt(zero);
     if mirror.any() && depth < max_depth {
         // `optics::reflect`, about the geometric normal if the shading one sent it inside.
-        let reflect = |n: V3<L>| d - n.scale(L::splat(2.0) * d.dot(n));
-        let dir = reflect(n_shade);
-        let dir = V3::select(dir.dot(n_geo).le(zero), reflect(n_geo), dir);
+        #[inline(always)]
+        fn reflect<L: Lanes>(d: V3<L>, n: V3<L>) -> V3<L> {
+            d - n.scale(L::splat(2.0) * d.dot(n))
+        }
+        let dir = reflect(d, n_shade);
+        let dir = V3::select(dir.dot(n_geo).le(zero), reflect(d, n_geo), dir);
         let kr = k_r.to_array();
         for i in lanes_of(mirror.bits()) {
             stats.reflected += 1;

@@ -361,11 +361,18 @@ pub fn offset_origin<L: Lanes>(p: V3<L>, n: V3<L>, scale: f32) -> V3<L> {
     let n = n.normalize();
     let near = L::splat(1.0 / 32.0 * scale);
     let step = L::splat(1.0 / 65536.0 * scale);
-    let pick = |c: L, nc: L| {
+    // A function, not a closure: closures are not `#[inline(always)]`, and one compiled
+    // out of line loses the caller's target features (and calls every intrinsic).
+    #[inline(always)]
+    fn pick<L: Lanes>(c: L, nc: L, near: L, step: L) -> L {
         let moved = c.step_ulps(nc);
         L::select(c.abs().lt(near), c + step * nc, moved)
-    };
-    V3::new(pick(p.x, n.x), pick(p.y, n.y), pick(p.z, n.z))
+    }
+    V3::new(
+        pick(p.x, n.x, near, step),
+        pick(p.y, n.y, near, step),
+        pick(p.z, n.z, near, step),
+    )
 }
 
 #[cfg(test)]
