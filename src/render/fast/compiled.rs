@@ -80,6 +80,55 @@ pub enum FastShape {
     Scalar,
 }
 
+/// A ball around a primitive, padded so that float rounding never leaves part of the
+/// primitive outside.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ball {
+    pub center: Vec3,
+    pub radius: f32,
+}
+
+/// Relative padding of every bounding ball, and the slack of a cone's cosine: far more than
+/// the few ulps by which the kernels' dot products can be off, so culling stays conservative.
+const BALL_PAD: f32 = 1e-2;
+const COS_SLACK: f32 = 1e-4;
+
+/// The directions from one apex (the eye, or a light) that can meet a ball: a unit ray
+/// direction `d` from the apex toward the ball satisfies `d · axis ≥ cos` whenever the ray
+/// meets it. Packets of rays sharing the apex skip a primitive when no lane is inside.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cone {
+    pub axis: Vec3,
+    pub cos: f32,
+}
+
+impl Cone {
+    /// The cone from `apex` around `ball`; `None` when the apex is inside the ball (or the
+    /// numbers are not finite), where no cone bounds the directions.
+    pub fn toward(apex: Vec3, ball: Ball) -> Option<Cone> {
+        let to = ball.center - apex;
+        let distance = to.length();
+        if !(distance.is_finite() && ball.radius.is_finite()) || distance <= ball.radius * 1.01 {
+            return None;
+        }
+        let sin = ball.radius / distance;
+        Some(Cone {
+            axis: to / distance,
+            cos: (1.0 - sin * sin).max(0.0).sqrt() - COS_SLACK,
+        })
+    }
+
+    /// The same cone for rays travelling *toward* the apex (shadow rays to a light): a ray
+    /// from a point with unit direction `d` to the apex can cross the ball only if
+    /// `d · axis ≥ cos` (its reversal leaves the apex inside the cone).
+    pub fn reversed(self) -> Cone {
+        Cone {
+            axis: -self.axis,
+            cos: self.cos,
+        }
+    }
+}
+
 /// The scene's primitives for the kernels, in the scene's order (index = primitive id).
 #[derive(Clone, Debug)]
 pub struct Compiled {
@@ -88,6 +137,11 @@ pub struct Compiled {
     pub brute_force: bool,
     /// The primitives outside the accelerator (planes), tested against every ray.
     pub unbounded: Vec<u32>,
+    /// A bounding ball per primitive of `shapes`; `None` for unbounded ones.
+    pub balls: Vec<Option<Ball>>,
+    /// Per light (the scene's order), per primitive: the reversed cone of shadow rays to
+    /// that light that can be blocked by the primitive (`None`: always test).
+    pub light_cones: Vec<Vec<Option<Cone>>>,
 }
 
 impl Compiled {
@@ -101,10 +155,35 @@ impl Compiled {
         let unbounded = (0..scene.primitives.len() as u32)
             .filter(|&k| scene.primitives[k as usize].bounds().is_none())
             .collect();
+        let balls: Vec<Option<Ball>> = if brute_force {
+            scene.primitives.iter().map(ball_of).collect()
+        } else {
+            Vec::new()
+        };
+        let light_cones = scene
+            .lights
+            .iter()
+            .map(|light| {
+                let crate::shading::Light::Point(l) = light;
+                balls
+                    .iter()
+                    .map(|b| b.and_then(|b| Cone::toward(l.position, b)).map(Cone::reversed))
+                    .collect()
+            })
+            .collect();
         Compiled {
             shapes,
             brute_force,
             unbounded,
+            balls,
+            light_cones,
+        }
+    }
+
+    /// Fills `out` (one slot per primitive) with the cones from the eye at `eye`.
+    pub fn eye_cones(&self, eye: Vec3, out: &mut [Option<Cone>; BRUTE_FORCE_MAX]) {
+        for (slot, ball) in out.iter_mut().zip(&self.balls) {
+            *slot = ball.and_then(|b| Cone::toward(eye, b));
         }
     }
 
@@ -115,6 +194,19 @@ impl Compiled {
             .filter(|s| !matches!(s, FastShape::Scalar))
             .count()
     }
+}
+
+/// A padded ball around `p`: the sphere itself, else around its world bounds.
+fn ball_of(p: &crate::geometry::Primitive) -> Option<Ball> {
+    let (center, radius) = match (&p.shape, &p.transform) {
+        (Shape::Sphere(s), None) => (s.center, s.radius),
+        _ => {
+            let b = p.bounds()?;
+            ((b.min + b.max) * 0.5, (b.max - b.min).length() * 0.5)
+        }
+    };
+    let radius = radius * (1.0 + BALL_PAD) + center.abs().max_element() * f32::EPSILON * 4.0;
+    (center.is_finite() && radius.is_finite()).then_some(Ball { center, radius })
 }
 
 fn fast_shape(p: &crate::geometry::Primitive) -> FastShape {

@@ -12,7 +12,7 @@
 //! those of `geometry/*.rs`, `shading/*.rs` and `render/integrator.rs`), so hit decisions
 //! are bit-identical; the tests compare whole frames against `render`.
 
-use super::compiled::{Columns, Compiled, FastShape, Placement};
+use super::compiled::{Columns, Compiled, Cone, FastShape, Placement};
 use super::lanes::{Lanes, Mask, N, V3, offset_origin};
 use super::{CameraFrame, View};
 use crate::geometry::ShapeHit;
@@ -36,6 +36,8 @@ pub struct StripJob<'a> {
     /// Sample offset inside every pixel (0.5, 0.5: the centre, as `render` at 1 spp).
     pub jitter: (f32, f32),
     pub view: View,
+    /// Per primitive, the cone of eye directions that can meet it (`Compiled::eye_cones`).
+    pub eye_cones: &'a [Option<Cone>],
 }
 
 /// The rays of one depth, structure of arrays. `pixel` indexes the strip's output.
@@ -313,9 +315,20 @@ fn cylinder_t<L: Lanes>(
 
 // ---- queries over the whole scene ----
 
+/// The lanes of `m` whose unit direction `d` lies in `cone`.
+#[inline(always)]
+fn inside<L: Lanes>(d: V3<L>, cone: Cone, m: L::Mask) -> L::Mask {
+    d.dot(V3::splat(cone.axis)).ge(L::splat(cone.cos)) & m
+}
+
 /// The closest hit of each valid lane.
 #[inline(always)]
-fn closest<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats) -> Hits<L> {
+fn closest<L: Lanes>(
+    job: &StripJob,
+    c: &Chunk<L>,
+    cones: Option<&[Option<Cone>]>,
+    stats: &mut RayStats,
+) -> Hits<L> {
     let scene = job.scene;
     let inf = L::splat(f32::INFINITY);
     let mut part = [0u32; N];
@@ -366,8 +379,14 @@ fn closest<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats) -> Hits
     let mut id = L::splat(-1.0);
     let mut parts = L::zero();
     let n_valid = c.valid.bits().count_ones() as u64;
-    stats.traversal.primitive_tests += n_valid * job.compiled.shapes.len() as u64;
     for (k, shape) in job.compiled.shapes.iter().enumerate() {
+        // Rays from one apex (the eye) skip a primitive none of them can point at.
+        if let Some(Some(cone)) = cones.map(|c| c[k])
+            && !inside(d, cone, c.valid).any()
+        {
+            continue;
+        }
+        stats.traversal.primitive_tests += n_valid;
         let kf = L::splat(k as f32);
         match *shape {
             FastShape::Sphere { center, radius } => {
@@ -445,12 +464,14 @@ fn closest<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats) -> Hits
 
 /// Which `active` lanes are blocked before `t_max` (`Scene::occluded`).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn occluded<L: Lanes>(
     job: &StripJob,
     o: V3<L>,
     d: V3<L>,
     t_max: L,
     active: L::Mask,
+    cones: &[Option<Cone>],
     stats: &mut RayStats,
 ) -> L::Mask {
     let scene = job.scene;
@@ -469,6 +490,12 @@ fn occluded<L: Lanes>(
     let mut blocked = L::Mask::from_bits(0);
     let n_active = active.bits().count_ones() as u64;
     for (k, shape) in job.compiled.shapes.iter().enumerate() {
+        // Shadow rays all end at the light: skip a primitive outside their cone.
+        if let Some(cone) = cones[k]
+            && !inside(d, cone, active.and_not(blocked)).any()
+        {
+            continue;
+        }
         stats.traversal.primitive_tests += n_active;
         let hit = match *shape {
             FastShape::Sphere { center, radius } => {
@@ -764,7 +791,9 @@ fn trace_chunk<L: Lanes>(
     let scene = job.scene;
     let settings = &scene.settings;
     let set = depth == 0;
-    let hits = closest(job, c, stats);
+    // Primary rays share the eye: cull by its cones.
+    let cones = (depth == 0).then_some(job.eye_cones);
+    let hits = closest(job, c, cones, stats);
     let miss = c.valid.and_not(hits.mask);
     if miss.any() {
         let bg = match job.view {
@@ -864,7 +893,7 @@ fn trace_chunk<L: Lanes>(
     let spawn_scale = scene.spawn_scale();
     let p_out = offset_origin(s.shadow_point, n_geo, spawn_scale);
 
-    for light in &scene.lights {
+    for (li, light) in scene.lights.iter().enumerate() {
         let Light::Point(l) = light;
         let to = V3::splat(l.position) - s.point;
         let distance = to.dot(to).sqrt();
@@ -884,7 +913,12 @@ fn trace_chunk<L: Lanes>(
             continue;
         }
         stats.shadow += facing.bits().count_ones() as u64;
-        let blocked = occluded(job, p_out, dir, distance, facing, stats);
+        let cones = if job.compiled.brute_force {
+            &job.compiled.light_cones[li][..]
+        } else {
+            &[]
+        };
+        let blocked = occluded(job, p_out, dir, distance, facing, cones, stats);
         let lit = facing.and_not(blocked);
         if !lit.any() {
             continue;

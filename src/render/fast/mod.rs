@@ -238,7 +238,11 @@ impl FastRenderer {
         if image.width != w || image.height != h {
             *image = Image::new(w, h);
         }
+        // Per-frame invariants, computed once: the eye's culling cones.
+        let mut eye_cones = [None; compiled::BRUTE_FORCE_MAX];
+        self.compiled.eye_cones(camera.origin, &mut eye_cones);
         let job = |y0: u32| StripJob {
+            eye_cones: &eye_cones,
             scene: &self.scene,
             compiled: &self.compiled,
             camera: &camera,
