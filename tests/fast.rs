@@ -196,3 +196,51 @@ fn bad_camera_is_an_error_not_a_panic() {
             .is_err()
     );
 }
+
+/// Packets skip primitives outside cones from the eye and from each light. Put the eye
+/// inside one primitive's bounding ball, a light inside another's and right beside a
+/// third, and objects at the image's edges: culling must change nothing.
+#[test]
+fn culling_by_cones_changes_nothing_at_awkward_eyes_and_lights() {
+    let mut desc = load("lecture.toml");
+    let red = desc.add_material(Material::colored(Color::new(0.9, 0.2, 0.1)));
+    let mirror = desc.add_material(Material {
+        reflection: 0.7,
+        ..Material::colored(Color::splat(0.6))
+    });
+    // A big box the eye sits inside the bounding ball of (but outside the box).
+    desc.add_object(
+        Cuboid::new(Vec3::new(-0.5, 1.0, -7.0), Vec3::new(0.5, 1.4, -6.0)),
+        red,
+    );
+    // A light inside a cylinder's bounding ball, just above its top cap.
+    desc.add_object(
+        Cylinder::new(
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(2.0, 2.0, 0.0),
+            0.3,
+            true,
+        ),
+        mirror,
+    );
+    desc.lights
+        .push(Light::point(Vec3::new(2.0, 2.05, 0.0), Color::splat(0.4)));
+    // Small spheres hugging the image's corners, far and near.
+    for (x, y, z, r) in [
+        (-3.9, 3.2, 1.0, 0.3),
+        (3.9, 3.2, 1.0, 0.3),
+        (-1.9, -0.2, -5.0, 0.05),
+        (1.9, -0.2, -5.0, 0.05),
+    ] {
+        desc.add_object(Sphere::new(Vec3::new(x, y, z), r), mirror);
+    }
+    let (_, scene) = scene_at(&desc, 8, 8);
+    assert!(FastRenderer::new(scene).brute_force());
+    for lanes in [LaneKind::Avx2, LaneKind::Portable] {
+        check("awkward culling", &desc, 128, 72, lanes);
+    }
+    // The eye inside a sphere's bounding ball and inside glass: every cone gives up there.
+    desc.camera.position = Vec3::new(-0.6, 0.75, -1.0);
+    desc.camera.look_at = Vec3::new(1.2, 1.0, 1.5);
+    check("eye inside the glass", &desc, 96, 54, LaneKind::Avx2);
+}

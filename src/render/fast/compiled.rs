@@ -167,7 +167,10 @@ impl Compiled {
                 let crate::shading::Light::Point(l) = light;
                 balls
                     .iter()
-                    .map(|b| b.and_then(|b| Cone::toward(l.position, b)).map(Cone::reversed))
+                    .map(|b| {
+                        b.and_then(|b| Cone::toward(l.position, b))
+                            .map(Cone::reversed)
+                    })
                     .collect()
             })
             .collect();
