@@ -29,6 +29,8 @@ pub enum Command {
     Explain(crate::explain::ExplainArgs),
     /// Benchmarks: `bench frames SCENE` times the fast frame path.
     Bench(crate::bench::BenchArgs),
+    /// Open a window and fly through a scene, ray traced interactively (H for the keys).
+    View(crate::view::ViewArgs),
 }
 
 #[derive(Args, Debug, Default)]

@@ -4,6 +4,7 @@
 mod bench;
 mod cli;
 mod explain;
+mod view;
 
 use anyhow::Context;
 use clap::Parser;
@@ -56,6 +57,7 @@ fn main() -> ExitCode {
         Some(Command::Validate { scene }) => run_validate(&scene),
         Some(Command::Explain(args)) => explain::run_explain(args),
         Some(Command::Bench(args)) => bench::run_bench(args),
+        Some(Command::View(args)) => view::run_view(args),
     };
     match result {
         Ok(code) => ExitCode::from(code),
