@@ -119,6 +119,50 @@ impl Lines {
     }
 }
 
+impl Lines {
+    /// Presses C and reads the `[camera]` block it prints.
+    fn camera_now(&mut self, display: &str, base: &CameraDesc) -> CameraDesc {
+        xdotool(display, &["key", "c"]);
+        self.wait("[camera]");
+        let position = vec3(self.wait("position = ").trim_start_matches("position = "));
+        let look_at = vec3(self.wait("look_at = ").trim_start_matches("look_at = "));
+        CameraDesc {
+            position,
+            look_at,
+            ..base.clone()
+        }
+    }
+
+    /// The `first` and `converged` lines of the still view drawn from `camera`, seen
+    /// already or still to come.
+    fn converged_at(&mut self, camera: &CameraDesc) -> (String, String) {
+        let matches = |l: &String| {
+            l.starts_with("view-test: converged")
+                && camera_of(l, camera).position == camera.position
+                && camera_of(l, camera).look_at == camera.look_at
+        };
+        let at = match self.seen.iter().rposition(matches) {
+            Some(i) => i,
+            None => loop {
+                self.wait("view-test: converged");
+                if matches(self.seen.last().unwrap()) {
+                    break self.seen.len() - 1;
+                }
+            },
+        };
+        let converged = self.seen[at].clone();
+        let episode = converged.split_whitespace().nth(2).unwrap().to_string();
+        let prefix = format!("view-test: first {episode} ");
+        let first = self.seen[..at]
+            .iter()
+            .rev()
+            .find(|l| l.starts_with(&prefix))
+            .cloned()
+            .unwrap_or_else(|| panic!("no first frame before `{converged}`"));
+        (first, converged)
+    }
+}
+
 /// `key=value` from a `view-test:` line.
 fn field<'a>(line: &'a str, key: &str) -> &'a str {
     line.split_whitespace()
@@ -312,7 +356,8 @@ fn viewer_opens_draws_the_render_reacts_to_input_and_closes() {
     let cam0 = camera_of(&converged, &file_camera);
     assert!((cam0.position - file_camera.position).length() < 1e-6);
 
-    // 2. A left drag orbits around look_at.
+    // 2. A left drag orbits around look_at. (The viewer may converge between two xdotool
+    // calls, so still views are matched by camera, not counted.)
     xdotool(&display, &["mousemove", "--window", &window, "30", "27"]);
     xdotool(&display, &["mousedown", "1"]);
     for x in [36, 44, 52, 60] {
@@ -322,8 +367,12 @@ fn viewer_opens_draws_the_render_reacts_to_input_and_closes() {
         );
     }
     xdotool(&display, &["mouseup", "1"]);
-    let converged = out.wait("view-test: converged 1");
-    let cam1 = camera_of(&converged, &file_camera);
+    xdotool(&display, &["windowfocus", "--sync", &window]);
+    // 4 (first here). C prints the camera as a [camera] block: the camera after all input
+    // sent before it, which the next still view must have been drawn from.
+    let cam1 = out.camera_now(&display, &file_camera);
+    let (_, converged) = out.converged_at(&cam1);
+    assert_eq!(field(&converged, "samples"), REFINE.to_string());
     assert!((cam1.look_at - cam0.look_at).length() < 1e-5);
     let (d0, d1) = (
         (cam0.position - cam0.look_at).length(),
@@ -333,18 +382,19 @@ fn viewer_opens_draws_the_render_reacts_to_input_and_closes() {
         (d0 - d1).abs() < 1e-3 * d0,
         "orbit keeps the distance: {d0} → {d1}"
     );
+    // 30 pixels at 0.3° each: a 9° turn, a chord of 2·d·sin(4.5°) = 0.157·d.
+    let chord = (cam1.position - cam0.position).length();
     assert!(
-        (cam1.position - cam0.position).length() > 0.1 * d0,
-        "the drag moved the eye"
+        (chord / d0 - 0.157).abs() < 0.01,
+        "the drag turned the eye by 9°: chord {chord} at distance {d0}"
     );
 
     // 3. W flies forward: eye and look_at move together, along the view direction.
-    xdotool(&display, &["windowfocus", "--sync", &window]);
     xdotool(&display, &["keydown", "w"]);
     std::thread::sleep(Duration::from_millis(400));
     xdotool(&display, &["keyup", "w"]);
-    let converged = out.wait("view-test: converged 2");
-    let cam2 = camera_of(&converged, &file_camera);
+    let cam2 = out.camera_now(&display, &file_camera);
+    let (first, _) = out.converged_at(&cam2);
     let step = cam2.position - cam1.position;
     assert!(step.length() > 1e-3, "W moved the camera");
     assert!((cam2.look_at - cam1.look_at - step).length() < 1e-4);
@@ -354,26 +404,12 @@ fn viewer_opens_draws_the_render_reacts_to_input_and_closes() {
         "{step:?} is not forward"
     );
     // That view is `render`'s too.
-    let first = out
-        .seen
-        .iter()
-        .rev()
-        .find(|l| l.starts_with("view-test: first 2"))
-        .cloned()
-        .expect("a first frame before converging");
     let (close, _) = agreement(
         &load_png(field(&first, "file")),
         &offline(&scene, &cam2, 1),
         2,
     );
     assert!(close > 0.995, "moved frame vs render: {close}");
-
-    // 4. C prints the camera as a [camera] block, the one drawn.
-    xdotool(&display, &["key", "c"]);
-    out.wait("[camera]");
-    let position = vec3(out.wait("position = ").trim_start_matches("position = "));
-    let look_at = vec3(out.wait("look_at = ").trim_start_matches("look_at = "));
-    assert_eq!((position, look_at), (cam2.position, cam2.look_at));
 
     // 5. A click prints the pixel's ray tree; its total is the rendered pixel.
     xdotool(
@@ -408,7 +444,8 @@ fn viewer_opens_draws_the_render_reacts_to_input_and_closes() {
     );
     assert_ne!(red, text);
     std::fs::write(&scene, &red).unwrap();
-    let converged = out.wait("view-test: converged 3");
+    // Nothing else moves now: the next still view is the reloaded scene's.
+    let converged = out.wait("view-test: converged");
     let cam3 = camera_of(&converged, &file_camera);
     assert_eq!(
         cam3, cam2,
