@@ -6,7 +6,7 @@
 
 use super::controls::{self, FlyKeys};
 use super::present::{SrgbTable, blit, to_rgb8};
-use super::schedule::Scheduler;
+use super::schedule::{SETTLE, Scheduler};
 use super::{ViewArgs, no_display};
 use crate::{Failure, format_error, input_error, load};
 use std::collections::HashSet;
@@ -127,6 +127,8 @@ struct Stats {
     /// Time spent in those frames: rates are per busy second, so a view that converged
     /// half-way through the interval does not read as half the frame rate.
     busy: Duration,
+    /// Of which tracing rays (the rest: upscaling, presenting, events).
+    rendering: Duration,
     /// Last pass's size.
     size: (u32, u32),
     /// Largest heatmap count of the last heatmap frame.
@@ -171,11 +173,15 @@ pub struct App {
     /// Something in the view changed since the last frame.
     moved: bool,
     last_frame: Instant,
+    /// When the view last changed (for [`SETTLE`]).
+    last_change: Instant,
     next_poll: Instant,
     stats: Stats,
     table: SrgbTable,
     /// What the window shows, as last presented.
     shown: Vec<u32>,
+    /// The reduced frame encoded, before upscaling.
+    scratch: Vec<u32>,
     test: Option<TestHook>,
     screenshots: Vec<JoinHandle<()>>,
     screenshot_names: HashSet<PathBuf>,
@@ -216,18 +222,21 @@ impl App {
             input: Input::default(),
             moved: true,
             last_frame: now,
+            last_change: now,
             next_poll: now + POLL_INTERVAL,
             stats: Stats {
                 since: now,
                 frames: 0,
                 rays: 0,
                 busy: Duration::ZERO,
+                rendering: Duration::ZERO,
                 size: (0, 0),
                 heat_max: 0,
                 line: String::new(),
             },
             table: SrgbTable::default(),
             shown: Vec::new(),
+            scratch: Vec::new(),
             test,
             screenshots: Vec::new(),
             screenshot_names: HashSet::new(),
@@ -427,7 +436,14 @@ impl App {
         self.fly(frame_start);
         let full = self.full_size();
         let target = self.target_samples();
-        let Some(pass) = self.scheduler.plan(self.moved, full, target) else {
+        if self.moved {
+            self.last_change = frame_start;
+        }
+        let settling = frame_start < self.last_change + SETTLE;
+        let Some(pass) = self.scheduler.plan(self.moved, settling, full, target) else {
+            // Converged: only the system asks for a redraw now (the window was uncovered),
+            // so show the accumulated image again.
+            self.present(full);
             return;
         };
         self.moved = false;
@@ -452,6 +468,7 @@ impl App {
         self.stats.frames += 1;
         self.stats.rays += rays;
         self.stats.busy += frame_start.elapsed();
+        self.stats.rendering += render_time;
         self.stats.size = (pass.width, pass.height);
         self.test_hook(&pass, full, target);
     }
@@ -516,6 +533,7 @@ impl App {
             acc.samples,
             &mut buffer,
             full,
+            &mut self.scratch,
         );
         if self.test.is_some() {
             self.shown.clear();
@@ -537,10 +555,13 @@ impl App {
             "idle".to_string()
         } else {
             let busy = self.stats.busy.as_secs_f64().max(1e-9);
+            let n = self.stats.frames as f64;
             format!(
-                "{:.1} fps, {:.1} Mrays/s",
-                self.stats.frames as f64 / busy,
-                self.stats.rays as f64 / busy / 1e6
+                "{:.1} fps, {:.1} Mrays/s, {:.1} ms/frame ({:.1} tracing)",
+                n / busy,
+                self.stats.rays as f64 / busy / 1e6,
+                busy / n * 1e3,
+                self.stats.rendering.as_secs_f64() / n * 1e3,
             )
         };
         let (w, h) = self.stats.size;
@@ -571,6 +592,7 @@ impl App {
         self.stats.frames = 0;
         self.stats.rays = 0;
         self.stats.busy = Duration::ZERO;
+        self.stats.rendering = Duration::ZERO;
     }
 
     // --- actions ----------------------------------------------------------------------
@@ -845,12 +867,13 @@ impl ApplicationHandler for App {
         }
         self.update_title(now);
         let Some(gpu) = &self.gpu else { return };
-        let busy = self.moved
-            || self.input.keys.any()
-            || !self
-                .scheduler
-                .converged(self.full_size(), self.target_samples());
-        if busy {
+        let full = self.full_size();
+        let moving = self.moved || self.input.keys.any();
+        let settle_end = self.last_change + SETTLE;
+        if !moving && now < settle_end && self.scheduler.waiting(true, full) {
+            // A pause in a drag: keep the reduced frame, look again when settled.
+            event_loop.set_control_flow(ControlFlow::WaitUntil(settle_end));
+        } else if moving || !self.scheduler.converged(full, self.target_samples()) {
             gpu.window.request_redraw();
             event_loop.set_control_flow(ControlFlow::Poll);
         } else {

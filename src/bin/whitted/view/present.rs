@@ -41,8 +41,9 @@ impl SrgbTable {
 }
 
 /// Writes the mean of `sum` (`src_w × src_h` sums of `samples` images) into `dst`
-/// (`dst_w × dst_h`, row-major `0x00RRGGBB`), scaled by nearest neighbour.
-#[allow(clippy::too_many_arguments)]
+/// (`dst_w × dst_h`, row-major `0x00RRGGBB`), scaled by nearest neighbour. A reduced
+/// frame is encoded once into `scratch` and then only copied, so upscaling costs memory
+/// traffic, not a table look-up per window pixel.
 pub fn blit(
     table: &SrgbTable,
     sum: &[Color],
@@ -50,6 +51,7 @@ pub fn blit(
     samples: u32,
     dst: &mut [u32],
     (dst_w, dst_h): (u32, u32),
+    scratch: &mut Vec<u32>,
 ) {
     debug_assert_eq!(sum.len(), src_w as usize * src_h as usize);
     debug_assert_eq!(dst.len(), dst_w as usize * dst_h as usize);
@@ -58,25 +60,38 @@ pub fn blit(
         return;
     }
     let k = 1.0 / samples.max(1) as f32;
+    let encode = |out: &mut [u32], rows: &[Color]| {
+        for (d, s) in out.iter_mut().zip(rows) {
+            *d = table.pixel(*s * k);
+        }
+    };
+    let row = src_w as usize;
+    if (src_w, src_h) == (dst_w, dst_h) {
+        dst.par_chunks_mut(row)
+            .zip(sum.par_chunks(row))
+            .for_each(|(d, s)| encode(d, s));
+        return;
+    }
+    scratch.clear();
+    scratch.resize(sum.len(), 0);
+    scratch
+        .par_chunks_mut(row)
+        .zip(sum.par_chunks(row))
+        .for_each(|(d, s)| encode(d, s));
+    let encoded = &scratch[..];
     // Source column of each destination column (pixel centres mapped).
     let columns: Vec<usize> = (0..dst_w)
         .map(|x| ((x as u64 * src_w as u64 + src_w as u64 / 2) / dst_w as u64) as usize)
-        .map(|c| c.min(src_w as usize - 1))
+        .map(|c| c.min(row - 1))
         .collect();
     dst.par_chunks_mut(dst_w as usize)
         .enumerate()
-        .for_each(|(y, row)| {
+        .for_each(|(y, out)| {
             let sy = ((y as u64 * src_h as u64 + src_h as u64 / 2) / dst_h.max(1) as u64)
                 .min(src_h as u64 - 1) as usize;
-            let src = &sum[sy * src_w as usize..(sy + 1) * src_w as usize];
-            if src_w == dst_w {
-                for (d, s) in row.iter_mut().zip(src) {
-                    *d = table.pixel(*s * k);
-                }
-            } else {
-                for (d, &c) in row.iter_mut().zip(&columns) {
-                    *d = table.pixel(src[c] * k);
-                }
+            let src = &encoded[sy * row..(sy + 1) * row];
+            for (d, &c) in out.iter_mut().zip(&columns) {
+                *d = src[c];
             }
         });
 }
@@ -114,12 +129,12 @@ mod tests {
         // 2 × 1 source, sums of 4 samples: mean 1.0 (white) and 0.0 (black).
         let sum = [Color::splat(4.0), Color::ZERO];
         let mut dst = vec![7u32; 4 * 2];
-        blit(&t, &sum, (2, 1), 4, &mut dst, (4, 2));
+        blit(&t, &sum, (2, 1), 4, &mut dst, (4, 2), &mut Vec::new());
         let w = 0x00ff_ffff;
         assert_eq!(dst, vec![w, w, 0, 0, w, w, 0, 0]);
         // Same size: a straight copy.
         let mut one = vec![0u32; 2];
-        blit(&t, &sum, (2, 1), 4, &mut one, (2, 1));
+        blit(&t, &sum, (2, 1), 4, &mut one, (2, 1), &mut Vec::new());
         assert_eq!(one, vec![w, 0]);
         assert_eq!(to_rgb8(&[0x0012_3456]), vec![0x12, 0x34, 0x56]);
     }
@@ -130,7 +145,7 @@ mod tests {
         // 4 source columns onto 2: columns 1 and 3 (the centres of each pair, rounded up).
         let sum = [Color::ZERO, Color::ONE, Color::ZERO, Color::ONE];
         let mut dst = vec![0u32; 2];
-        blit(&t, &sum, (4, 1), 1, &mut dst, (2, 1));
+        blit(&t, &sum, (4, 1), 1, &mut dst, (2, 1), &mut Vec::new());
         assert_eq!(dst, vec![0x00ff_ffff, 0x00ff_ffff]);
     }
 }

@@ -17,6 +17,8 @@ use whitted::render::Image;
 pub const MIN_SCALE: f32 = 0.125;
 /// Scale steps: sizes are multiples of 1/16 of the window.
 const SCALE_STEP: f32 = 1.0 / 16.0;
+/// How long the view must be still before refinement starts at full size.
+pub const SETTLE: Duration = Duration::from_millis(200);
 /// Weight of the newest measurement in the moving averages.
 const SMOOTHING: f64 = 0.3;
 
@@ -193,9 +195,18 @@ impl Scheduler {
     }
 
     /// The next frame: `moved` says the camera (or anything else in the view) changed
-    /// since the last one; `full` is the window's size; `target_samples` when to stop.
-    /// `None` when the view has converged.
-    pub fn plan(&mut self, moved: bool, full: (u32, u32), target_samples: u32) -> Option<Pass> {
+    /// since the last one; `settling`, that it changed less than [`SETTLE`] ago (a drag
+    /// paused between two mouse events); `full` is the window's size; `target_samples`
+    /// when to stop. `None` when there is nothing to do: converged, or settling on a
+    /// reduced frame (a full-size frame then would stall the next move by many frame
+    /// times).
+    pub fn plan(
+        &mut self,
+        moved: bool,
+        settling: bool,
+        full: (u32, u32),
+        target_samples: u32,
+    ) -> Option<Pass> {
         let fresh = |(width, height): (u32, u32)| Pass {
             width,
             height,
@@ -204,6 +215,9 @@ impl Scheduler {
         };
         if moved {
             return Some(fresh(self.moving_size(full)));
+        }
+        if self.waiting(settling, full) {
+            return None;
         }
         if (self.acc.width, self.acc.height) != full || self.acc.samples == 0 {
             return Some(fresh(full));
@@ -217,6 +231,12 @@ impl Scheduler {
             });
         }
         None
+    }
+
+    /// Whether [`Scheduler::plan`] holds back while `settling`: the last frame was a
+    /// reduced moving frame.
+    pub fn waiting(&self, settling: bool, full: (u32, u32)) -> bool {
+        settling && self.acc.samples > 0 && (self.acc.width, self.acc.height) != full
     }
 
     /// Adds the rendered `image` of `pass`, which took `render` to trace.
@@ -321,7 +341,7 @@ mod tests {
         let full = (1920, 1080);
         let mut times = Vec::new();
         for _ in 0..20 {
-            let pass = s.plan(true, full, 64).unwrap();
+            let pass = s.plan(true, false, full, 64).unwrap();
             assert!(pass.fresh);
             assert_eq!(pass.jitter, (0.5, 0.5));
             let px = pass.width as u64 * pass.height as u64;
@@ -340,7 +360,7 @@ mod tests {
     fn not_adaptive_always_renders_the_window_size() {
         let mut s = Scheduler::new(TARGET, false);
         s.cost.record_render(1, Duration::from_secs(1));
-        let pass = s.plan(true, (64, 48), 4).unwrap();
+        let pass = s.plan(true, false, (64, 48), 4).unwrap();
         assert_eq!((pass.width, pass.height), (64, 48));
     }
 
@@ -349,7 +369,7 @@ mod tests {
         let mut s = Scheduler::new(TARGET, true);
         s.cost.record_render(1, Duration::from_millis(1)); // slow: moving frames shrink
         let full = (64, 32);
-        let moving = s.plan(true, full, 4).unwrap();
+        let moving = s.plan(true, false, full, 4).unwrap();
         assert!(moving.width < 64);
         s.finish(
             &moving,
@@ -359,32 +379,63 @@ mod tests {
         // Stopped: the full size from scratch, then three jittered samples, then nothing.
         let mut jitters = Vec::new();
         for k in 0..4 {
-            let p = s.plan(false, full, 4).unwrap();
+            let p = s.plan(false, false, full, 4).unwrap();
             assert_eq!((p.width, p.height), full);
             assert_eq!(p.fresh, k == 0);
             jitters.push(p.jitter);
             s.finish(&p, &image(64, 32, k as f32), Duration::ZERO);
         }
         assert_eq!(jitters, (0..4).map(jitter).collect::<Vec<_>>());
-        assert_eq!(s.plan(false, full, 4), None);
+        assert_eq!(s.plan(false, false, full, 4), None);
         assert!(s.converged(full, 4));
         // The mean of 0, 1, 2, 3 (the moving frame's 9 is gone).
         assert_eq!(s.acc.samples, 4);
         assert!(s.acc.mean().pixels.iter().all(|&c| c == Color::splat(1.5)));
         // A larger target resumes where it stopped; moving starts over.
-        assert!(!s.plan(false, full, 8).unwrap().fresh);
-        assert!(s.plan(true, full, 8).unwrap().fresh);
+        assert!(!s.plan(false, false, full, 8).unwrap().fresh);
+        assert!(s.plan(true, false, full, 8).unwrap().fresh);
+    }
+
+    #[test]
+    fn a_pause_in_a_drag_keeps_the_reduced_frame_until_settled() {
+        let mut s = Scheduler::new(TARGET, true);
+        s.cost.record_render(1, Duration::from_millis(1));
+        let full = (64, 32);
+        let moving = s.plan(true, false, full, 4).unwrap();
+        assert!(moving.width < 64);
+        s.finish(
+            &moving,
+            &image(moving.width, moving.height, 1.0),
+            Duration::ZERO,
+        );
+        // Still for less than SETTLE: nothing; moving again: a reduced frame at once.
+        assert!(s.waiting(true, full));
+        assert_eq!(s.plan(false, true, full, 4), None);
+        assert!(s.plan(true, true, full, 4).unwrap().width < 64);
+        s.finish(
+            &moving,
+            &image(moving.width, moving.height, 1.0),
+            Duration::ZERO,
+        );
+        // Settled: the full size.
+        assert!(!s.waiting(false, full));
+        let p = s.plan(false, false, full, 4).unwrap();
+        assert!(p.fresh && p.width == 64);
+        s.finish(&p, &image(64, 32, 1.0), Duration::ZERO);
+        // A full-size accumulation goes on refining even while settling.
+        assert!(!s.waiting(true, full));
+        assert!(!s.plan(false, true, full, 4).unwrap().fresh);
     }
 
     #[test]
     fn invalidate_and_resize_start_over() {
         let mut s = Scheduler::new(TARGET, true);
-        let p = s.plan(false, (8, 8), 2).unwrap();
+        let p = s.plan(false, false, (8, 8), 2).unwrap();
         s.finish(&p, &image(8, 8, 1.0), Duration::ZERO);
-        assert!(!s.plan(false, (8, 8), 2).unwrap().fresh);
+        assert!(!s.plan(false, false, (8, 8), 2).unwrap().fresh);
         s.invalidate();
-        assert!(s.plan(false, (8, 8), 2).unwrap().fresh);
-        let r = s.plan(false, (16, 8), 2).unwrap();
+        assert!(s.plan(false, false, (8, 8), 2).unwrap().fresh);
+        let r = s.plan(false, false, (16, 8), 2).unwrap();
         assert!(r.fresh && r.width == 16);
     }
 
