@@ -463,8 +463,7 @@ impl App {
         self.scheduler.finish(&pass, &self.image, render_time);
         self.present(full);
         self.scheduler
-            .cost
-            .record_overhead(frame_start.elapsed().saturating_sub(render_time));
+            .record_overhead(&pass, frame_start.elapsed().saturating_sub(render_time));
         self.stats.frames += 1;
         self.stats.rays += rays;
         self.stats.busy += frame_start.elapsed();

@@ -5,7 +5,9 @@
 //! back to [`Scheduler::finish`].
 //!
 //! Resolution: the frame's cost is modelled as `overhead + cost_per_pixel · pixels`, both
-//! measured (exponential moving averages of the frames rendered so far); a moving frame gets
+//! measured (exponential moving averages: the cost per pixel of tracing over every frame,
+//! the overhead over moving frames only, since still frames pay for accumulating and
+//! encoding at full size what moving frames do not); a moving frame gets
 //! the largest scale `s` (pixels `∝ s²`) whose predicted time fits the target, in steps of
 //! 1/16 and with hysteresis so the size does not flicker between two neighbours.
 
@@ -106,6 +108,8 @@ pub struct Pass {
     pub jitter: (f32, f32),
     /// Starts a new accumulation (the first sample of a view); otherwise adds to it.
     pub fresh: bool,
+    /// A frame of a moving camera (its size was chosen to hold the frame rate).
+    pub moving: bool,
 }
 
 /// Samples of one view summed per pixel.
@@ -212,9 +216,13 @@ impl Scheduler {
             height,
             jitter: jitter(0),
             fresh: true,
+            moving: false,
         };
         if moved {
-            return Some(fresh(self.moving_size(full)));
+            return Some(Pass {
+                moving: true,
+                ..fresh(self.moving_size(full))
+            });
         }
         if self.waiting(settling, full) {
             return None;
@@ -228,6 +236,7 @@ impl Scheduler {
                 height: full.1,
                 jitter: jitter(self.acc.samples),
                 fresh: false,
+                moving: false,
             });
         }
         None
@@ -247,6 +256,15 @@ impl Scheduler {
             self.acc.reset(pass.width, pass.height);
         }
         self.acc.add(image);
+    }
+
+    /// Records the part of `pass`'s frame that did not depend on its size (upscaling,
+    /// presenting). Only moving frames count: a still frame's accumulation and full-size
+    /// encoding are not what a moving frame pays, and would shrink the next move's frames.
+    pub fn record_overhead(&mut self, pass: &Pass, overhead: Duration) {
+        if pass.moving {
+            self.cost.record_overhead(overhead);
+        }
     }
 
     /// Forgets the accumulated samples (the scene or the view changed): the next plan
@@ -347,7 +365,7 @@ mod tests {
             let px = pass.width as u64 * pass.height as u64;
             let render = Duration::from_nanos(60 * px);
             s.finish(&pass, &image(pass.width, pass.height, 0.5), render);
-            s.cost.record_overhead(Duration::from_millis(4));
+            s.record_overhead(&pass, Duration::from_millis(4));
             times.push((render + Duration::from_millis(4)).as_secs_f64());
         }
         for t in &times[3..] {
@@ -386,6 +404,11 @@ mod tests {
             s.finish(&p, &image(64, 32, k as f32), Duration::ZERO);
         }
         assert_eq!(jitters, (0..4).map(jitter).collect::<Vec<_>>());
+        // Still frames' overhead is not a moving frame's: ignored.
+        let before = s.cost;
+        let still = s.plan(false, false, full, 8).unwrap();
+        s.record_overhead(&still, Duration::from_secs(1));
+        assert_eq!(s.cost, before);
         assert_eq!(s.plan(false, false, full, 4), None);
         assert!(s.converged(full, 4));
         // The mean of 0, 1, 2, 3 (the moving frame's 9 is gone).
