@@ -433,6 +433,7 @@ fn tests_are_counted_and_not_repeated() {
                             | AccelKind::Spheres
                             | AccelKind::SphereTree
                             | AccelKind::Bvh
+                            | AccelKind::Bvh8
                     );
                 if exact {
                     assert!(

@@ -14,6 +14,7 @@ mod grid;
 mod octree;
 mod sphere_tree;
 mod spheres;
+pub mod wide;
 
 pub use brute_force::BruteForce;
 pub use bvh::Bvh;
@@ -21,6 +22,7 @@ pub use grid::Grid;
 pub use octree::Octree;
 pub use sphere_tree::SphereTree;
 pub use spheres::Spheres;
+pub use wide::{TriangleBvh, WideBvh};
 
 use crate::math::{Aabb, Ray};
 use std::fmt;
@@ -55,19 +57,24 @@ pub enum AccelKind {
     Grid,
     /// An adaptive octree walked front to back.
     Octree,
-    /// Surface-area-heuristic bounding volume hierarchy.
+    /// Surface-area-heuristic bounding volume hierarchy: binary, scalar slab tests (the
+    /// reference the wide one is checked against, besides `none`).
     #[default]
     Bvh,
+    /// The same SAH tree collapsed into eight-wide nodes, tested with SIMD (AVX2 when the
+    /// CPU has it), nearest child first.
+    Bvh8,
 }
 
 impl AccelKind {
-    pub const ALL: [AccelKind; 6] = [
+    pub const ALL: [AccelKind; 7] = [
         AccelKind::None,
         AccelKind::Spheres,
         AccelKind::SphereTree,
         AccelKind::Grid,
         AccelKind::Octree,
         AccelKind::Bvh,
+        AccelKind::Bvh8,
     ];
 
     pub fn name(self) -> &'static str {
@@ -78,6 +85,7 @@ impl AccelKind {
             AccelKind::Grid => "grid",
             AccelKind::Octree => "octree",
             AccelKind::Bvh => "bvh",
+            AccelKind::Bvh8 => "bvh8",
         }
     }
 }
@@ -113,6 +121,7 @@ pub enum Accel {
     Grid(Grid),
     Octree(Octree),
     Bvh(Bvh),
+    Bvh8(WideBvh),
 }
 
 impl Accel {
@@ -125,6 +134,7 @@ impl Accel {
             AccelKind::Grid => Accel::Grid(Grid::build(bounds)),
             AccelKind::Octree => Accel::Octree(Octree::build(bounds)),
             AccelKind::Bvh => Accel::Bvh(Bvh::build(bounds)),
+            AccelKind::Bvh8 => Accel::Bvh8(WideBvh::build(bounds)),
         }
     }
 
@@ -136,6 +146,7 @@ impl Accel {
             Accel::Grid(_) => AccelKind::Grid,
             Accel::Octree(_) => AccelKind::Octree,
             Accel::Bvh(_) => AccelKind::Bvh,
+            Accel::Bvh8(_) => AccelKind::Bvh8,
         }
     }
 
@@ -154,6 +165,7 @@ impl Accel {
             Accel::Grid(a) => a.closest(ray, t_max, stats, test),
             Accel::Octree(a) => a.closest(ray, t_max, stats, test),
             Accel::Bvh(a) => a.closest(ray, t_max, stats, test),
+            Accel::Bvh8(a) => a.closest(ray, t_max, stats, test),
         }
     }
 
@@ -170,6 +182,7 @@ impl Accel {
             Accel::Grid(a) => a.any(ray, t_max, stats, test),
             Accel::Octree(a) => a.any(ray, t_max, stats, test),
             Accel::Bvh(a) => a.any(ray, t_max, stats, test),
+            Accel::Bvh8(a) => a.any(ray, t_max, stats, test),
         }
     }
 
@@ -182,6 +195,7 @@ impl Accel {
             Accel::Grid(a) => a.memory_bytes(),
             Accel::Octree(a) => a.memory_bytes(),
             Accel::Bvh(a) => a.memory_bytes(),
+            Accel::Bvh8(a) => a.memory_bytes(),
         }
     }
 }

@@ -24,6 +24,8 @@ pub struct BenchArgs {
 pub enum BenchCommand {
     /// Frames per second of the fast path: N frames of a slow orbit, 1 sample per pixel.
     Frames(FramesArgs),
+    /// Closest-hit and any-hit Mrays/s of the wide triangle BVH on a ray file.
+    Rays(crate::bench_rays::RaysArgs),
 }
 
 #[derive(Args, Debug)]
@@ -78,6 +80,7 @@ pub fn orbit(camera: &CameraDesc, degrees: f32) -> CameraDesc {
 pub fn run_bench(args: BenchArgs) -> Result<u8, Failure> {
     match args.command {
         BenchCommand::Frames(a) => run_frames(a),
+        BenchCommand::Rays(a) => crate::bench_rays::run_rays(a),
     }
 }
 

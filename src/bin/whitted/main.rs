@@ -2,6 +2,7 @@
 //! loaded and built, rendered with a progress bar, and written atomically.
 
 mod bench;
+mod bench_rays;
 mod cli;
 mod explain;
 mod view;

@@ -1,0 +1,274 @@
+//! Building the wide BVH: a binary tree by the binned surface area heuristic (Wald 2007),
+//! built in parallel for large inputs, then collapsed into eight-wide nodes by repeatedly
+//! opening the largest child (Wald et al., "Getting Rid of Packets", 2008).
+
+use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, WIDTH};
+use crate::math::{Aabb, Vec3};
+
+const BINS: usize = 32;
+/// Below this many items a subtree is built on the calling thread.
+const PARALLEL_MIN: usize = 8192;
+/// Past this depth the builder splits at the median, which bounds the tree's depth (and
+/// so the traversal stack) whatever the input.
+const SAH_MAX_DEPTH: usize = 40;
+/// Cost of visiting a node relative to testing one item, for the SAH.
+const TRAVERSAL_COST: f32 = 1.0;
+
+/// An item's box and its index, moved around as one 32-byte record while partitioning
+/// (cheaper than chasing an index into a separate bounds array).
+#[derive(Clone, Copy, Debug)]
+struct PrimRef {
+    min: Vec3,
+    id: u32,
+    max: Vec3,
+}
+
+impl PrimRef {
+    #[inline]
+    fn centroid(&self) -> Vec3 {
+        (self.min + self.max) * 0.5
+    }
+    fn aabb(&self) -> Aabb {
+        Aabb {
+            min: self.min,
+            max: self.max,
+        }
+    }
+}
+
+enum BNode {
+    Leaf {
+        bounds: Aabb,
+        first: u32,
+        count: u32,
+    },
+    Inner {
+        bounds: Aabb,
+        children: Box<[BNode; 2]>,
+    },
+}
+
+impl BNode {
+    fn bounds(&self) -> Aabb {
+        match self {
+            BNode::Leaf { bounds, .. } | BNode::Inner { bounds, .. } => *bounds,
+        }
+    }
+}
+
+/// The collapsed tree: nodes (the root is node 0), leaves as ranges of `items`, and the
+/// items (the input indices in leaf order). Items with non-finite bounds are left out.
+pub(super) struct Collapsed {
+    pub nodes: Vec<Node8>,
+    pub leaves: Vec<(u32, u32)>,
+    pub items: Vec<u32>,
+}
+
+pub(super) fn build(bounds: &[Aabb]) -> Collapsed {
+    let mut refs: Vec<PrimRef> = bounds
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b.is_finite() && !b.is_empty())
+        .map(|(i, b)| PrimRef {
+            min: b.min,
+            id: i as u32,
+            max: b.max,
+        })
+        .collect();
+    let mut out = Collapsed {
+        nodes: Vec::new(),
+        leaves: Vec::new(),
+        items: Vec::new(),
+    };
+    if refs.is_empty() {
+        out.nodes.push(Node8::EMPTY);
+        return out;
+    }
+    let root = split(&mut refs, 0, 0);
+    out.items = refs.iter().map(|r| r.id).collect();
+    out.nodes.push(Node8::EMPTY);
+    match &root {
+        BNode::Leaf { .. } => {
+            let r = collapse_child(&root, &mut out);
+            out.nodes[0].set(0, root.bounds(), r);
+        }
+        BNode::Inner { .. } => collapse_into(&root, 0, &mut out),
+    }
+    out
+}
+
+fn bounds_of(refs: &[PrimRef]) -> (Aabb, Aabb) {
+    let mut b = Aabb::EMPTY;
+    let mut c = Aabb::EMPTY;
+    for r in refs {
+        b = b.union(r.aabb());
+        c = c.union_point(r.centroid());
+    }
+    (b, c)
+}
+
+/// Builds the subtree of `refs` (which start at `offset` in the whole array).
+fn split(refs: &mut [PrimRef], offset: usize, depth: usize) -> BNode {
+    let (bounds, cb) = bounds_of(refs);
+    let leaf = |refs: &[PrimRef]| BNode::Leaf {
+        bounds,
+        first: offset as u32,
+        count: refs.len() as u32,
+    };
+    let n = refs.len();
+    // A leaf's block is tested as one eight-lane operation, about the cost of one node
+    // test: splitting eight or fewer triangles further only adds nodes (counted on the
+    // bunny meshes: fewest node and block visits per ray at this threshold).
+    if n <= MAX_LEAF {
+        return leaf(refs);
+    }
+    let mid = if depth < SAH_MAX_DEPTH {
+        match best_split(refs, &cb, bounds.half_area()) {
+            Some(mid) => mid,
+            None => median_split(refs, &cb),
+        }
+    } else {
+        median_split(refs, &cb)
+    };
+    let (left, right) = refs.split_at_mut(mid);
+    let (a, b) = if n >= PARALLEL_MIN {
+        rayon::join(
+            || split(left, offset, depth + 1),
+            || split(right, offset + mid, depth + 1),
+        )
+    } else {
+        (
+            split(left, offset, depth + 1),
+            split(right, offset + mid, depth + 1),
+        )
+    };
+    BNode::Inner {
+        bounds,
+        children: Box::new([a, b]),
+    }
+}
+
+fn median_split(refs: &mut [PrimRef], cb: &Aabb) -> usize {
+    let axis = cb.extent().max_position();
+    let mid = refs.len() / 2;
+    refs.select_nth_unstable_by(mid, |a, b| {
+        a.centroid()[axis].total_cmp(&b.centroid()[axis])
+    });
+    mid
+}
+
+/// Partitions `refs` at the best binned SAH plane and returns the left part's length, or
+/// `None` when no plane separates the centroids (all coincide).
+fn best_split(refs: &mut [PrimRef], cb: &Aabb, parent_area: f32) -> Option<usize> {
+    let extent = cb.extent();
+    let n = refs.len();
+    let mut bin_box = [[Aabb::EMPTY; BINS]; 3];
+    let mut bin_count = [[0u32; BINS]; 3];
+    let scale = Vec3::from_array(std::array::from_fn(|a| {
+        if extent[a] > 0.0 {
+            BINS as f32 * (1.0 - 1e-6) / extent[a]
+        } else {
+            0.0
+        }
+    }));
+    for r in refs.iter() {
+        let b = ((r.centroid() - cb.min) * scale)
+            .as_uvec3()
+            .min(glam::UVec3::splat(BINS as u32 - 1));
+        for a in 0..3 {
+            let k = b[a] as usize;
+            bin_box[a][k] = bin_box[a][k].union(r.aabb());
+            bin_count[a][k] += 1;
+        }
+    }
+    let mut best: Option<(f32, usize, usize)> = None; // cost, axis, last bin of the left side
+    for a in 0..3 {
+        if extent[a] <= 0.0 {
+            continue;
+        }
+        let mut right_area = [0.0f32; BINS];
+        let mut right_count = [0u32; BINS];
+        let (mut acc, mut c) = (Aabb::EMPTY, 0);
+        for k in (1..BINS).rev() {
+            acc = acc.union(bin_box[a][k]);
+            c += bin_count[a][k];
+            right_area[k] = acc.half_area();
+            right_count[k] = c;
+        }
+        let (mut acc, mut c) = (Aabb::EMPTY, 0);
+        for k in 0..BINS - 1 {
+            acc = acc.union(bin_box[a][k]);
+            c += bin_count[a][k];
+            if c == 0 || right_count[k + 1] == 0 {
+                continue;
+            }
+            let cost = TRAVERSAL_COST
+                + (acc.half_area() * c as f32 + right_area[k + 1] * right_count[k + 1] as f32)
+                    / parent_area.max(f32::MIN_POSITIVE);
+            if best.is_none_or(|(b, _, _)| cost < b) {
+                best = Some((cost, a, k));
+            }
+        }
+    }
+    let (_, axis, bin) = best?;
+    let (lo, s) = (cb.min[axis], scale[axis]);
+    let left_of = |r: &PrimRef| ((((r.centroid()[axis] - lo) * s) as usize).min(BINS - 1)) <= bin;
+    let mut i = 0;
+    let mut j = n;
+    while i < j {
+        if left_of(&refs[i]) {
+            i += 1;
+        } else {
+            j -= 1;
+            refs.swap(i, j);
+        }
+    }
+    (i > 0 && i < n).then_some(i)
+}
+
+/// The child reference for `node`: a leaf is emitted as is, an inner node is collapsed.
+fn collapse_child(node: &BNode, out: &mut Collapsed) -> u32 {
+    match node {
+        BNode::Leaf { first, count, .. } => {
+            out.leaves.push((*first, *count));
+            LEAF_BIT | (out.leaves.len() as u32 - 1)
+        }
+        BNode::Inner { .. } => {
+            let index = out.nodes.len();
+            out.nodes.push(Node8::EMPTY);
+            collapse_into(node, index, out);
+            index as u32
+        }
+    }
+}
+
+/// Fills wide node `index` from binary inner node `node`: its two children are opened,
+/// largest surface area first, until there are eight or only leaves are left.
+fn collapse_into(node: &BNode, index: usize, out: &mut Collapsed) {
+    let BNode::Inner { children, .. } = node else {
+        unreachable!("collapse_into takes an inner node")
+    };
+    let mut slots: Vec<&BNode> = vec![&children[0], &children[1]];
+    while slots.len() < WIDTH {
+        let widest = slots
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| matches!(n, BNode::Inner { .. }))
+            .max_by(|a, b| {
+                a.1.bounds()
+                    .half_area()
+                    .total_cmp(&b.1.bounds().half_area())
+            });
+        let Some((k, _)) = widest else { break };
+        let BNode::Inner { children, .. } = slots.swap_remove(k) else {
+            unreachable!()
+        };
+        slots.push(&children[0]);
+        slots.push(&children[1]);
+    }
+    for (slot, child) in slots.into_iter().enumerate() {
+        let r = collapse_child(child, out);
+        out.nodes[index].set(slot, child.bounds(), r);
+    }
+    debug_assert!(out.nodes[index].child.iter().any(|&c| c != EMPTY_SLOT));
+}

@@ -1,0 +1,221 @@
+//! `whitted bench rays --mesh FILE --rays FILE [--hits OUT]`: closest-hit and any-hit
+//! throughput of the wide triangle BVH ([`TriangleBvh`]) on a binary ray file, in the
+//! format of `/work/shared/bench/README.md` (Embree's comparator reads the same files):
+//! rays are 8 little-endian f32 (origin, direction, t_min, t_max), hits are f32 t and u32
+//! primitive (inf and u32::MAX for a miss). Primitive i is the file's i-th triangle
+//! (polygons fanned (0, k, k+1)); nothing is repaired, renormalised or offset.
+
+use crate::{Failure, input_error};
+use anyhow::{Context, anyhow};
+use clap::Args;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use whitted::accel::TriangleBvh;
+use whitted::accel::wide::{Hit, TriangleRay};
+use whitted::io::mesh::{MeshFormat, obj, ply};
+use whitted::math::Vec3;
+
+#[derive(Args, Debug)]
+pub struct RaysArgs {
+    /// The mesh: PLY or OBJ.
+    #[arg(long)]
+    pub mesh: PathBuf,
+    /// The rays: 32 bytes a ray (origin xyz, direction xyz, t_min, t_max; f32 LE).
+    #[arg(long)]
+    pub rays: PathBuf,
+    /// Where to write the closest hits (8 bytes a ray: f32 t, u32 primitive).
+    #[arg(long)]
+    pub hits: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub threads: Option<u32>,
+    /// Timed passes per query (after one warm-up); the median is printed.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub reps: u32,
+    /// Use the portable lanes even where AVX2 is available.
+    #[arg(long)]
+    pub portable: bool,
+}
+
+pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
+    let triangles = read_triangles(&args.mesh).map_err(input_error)?;
+    let rays = read_rays(&args.rays).map_err(input_error)?;
+    let threads = args
+        .threads
+        .map(|t| t as usize)
+        .unwrap_or_else(rayon::current_num_threads);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
+
+    // One untimed build, then the median of three (as the comparator times Embree's).
+    let mut bvh = pool.install(|| TriangleBvh::build(&triangles));
+    let mut builds = Vec::new();
+    for _ in 0..3 {
+        let start = Instant::now();
+        bvh = pool.install(|| TriangleBvh::build(&triangles));
+        builds.push(start.elapsed());
+    }
+    println!(
+        "mesh {}: {} triangles; rays {}: {} rays",
+        args.mesh.display(),
+        triangles.len(),
+        args.rays.display(),
+        rays.len()
+    );
+    let bytes = bvh.memory_bytes();
+    println!(
+        "bvh8 build {threads} threads: {:.1} ms (median of 3); {} nodes of 224 B, {} leaves of 320 B: {:.1} MB, {:.1} B/triangle; lanes {}",
+        median(&mut builds).as_secs_f64() * 1e3,
+        bvh.node_count(),
+        bvh.leaf_count(),
+        bytes as f64 / 1e6,
+        bytes as f64 / triangles.len().max(1) as f64,
+        if args.portable {
+            "portable"
+        } else {
+            TriangleBvh::lanes_name()
+        },
+    );
+
+    // The work per ray, counted on a sample (deterministic, unlike the timings).
+    let sample: Vec<TriangleRay> = rays
+        .iter()
+        .step_by(rays.len().div_ceil(65536).max(1))
+        .copied()
+        .collect();
+    let (c, a) = pool.install(|| bvh.count_work(&sample));
+    let per = |n: u64| n as f64 / sample.len().max(1) as f64;
+    println!(
+        "per ray ({} sampled): closest-hit {:.2} nodes, {:.2} leaf blocks of 8; any-hit {:.2} nodes, {:.2} leaf blocks",
+        sample.len(),
+        per(c.nodes),
+        per(c.primitive_tests),
+        per(a.nodes),
+        per(a.primitive_tests)
+    );
+
+    let mut hits = vec![Hit::MISS; rays.len()];
+    let mut times = Vec::new();
+    for rep in 0..=args.reps {
+        let start = Instant::now();
+        pool.install(|| bvh.closest_batch(&rays, &mut hits, args.portable));
+        if rep > 0 {
+            times.push(start.elapsed());
+        }
+    }
+    let found = hits.iter().filter(|h| h.prim != u32::MAX).count();
+    println!(
+        "closest-hit {threads} threads: {} hits ({:.1} %), median of {}: {:.2} Mrays/s",
+        found,
+        percent(found, rays.len()),
+        args.reps,
+        mrays(rays.len(), median(&mut times)),
+    );
+
+    let mut blocked = vec![false; rays.len()];
+    let mut times = Vec::new();
+    for rep in 0..=args.reps {
+        let start = Instant::now();
+        pool.install(|| bvh.any_batch(&rays, &mut blocked, args.portable));
+        if rep > 0 {
+            times.push(start.elapsed());
+        }
+    }
+    let occluded = blocked.iter().filter(|&&b| b).count();
+    println!(
+        "any-hit {threads} threads: {} occluded ({:.1} %), median of {}: {:.2} Mrays/s",
+        occluded,
+        percent(occluded, rays.len()),
+        args.reps,
+        mrays(rays.len(), median(&mut times)),
+    );
+    if occluded != found {
+        // Both queries run the same tests; a difference would be a bug worth seeing.
+        eprintln!("warning: {occluded} rays occluded but {found} with a closest hit");
+    }
+
+    if let Some(out) = &args.hits {
+        let mut bytes = Vec::with_capacity(hits.len() * 8);
+        for h in &hits {
+            bytes.extend_from_slice(&h.t.to_le_bytes());
+            bytes.extend_from_slice(&h.prim.to_le_bytes());
+        }
+        whitted::io::image_out::write_atomically(out, &bytes)
+            .with_context(|| format!("cannot write the hits to {}", out.display()))?;
+    }
+    Ok(0)
+}
+
+fn median(v: &mut [Duration]) -> Duration {
+    v.sort();
+    v[v.len() / 2]
+}
+
+fn mrays(n: usize, d: Duration) -> f64 {
+    n as f64 / d.as_secs_f64().max(1e-9) / 1e6
+}
+
+fn percent(a: usize, b: usize) -> f64 {
+    100.0 * a as f64 / b.max(1) as f64
+}
+
+/// The file's triangles in file order, with nothing dropped or repaired (a zero-area
+/// triangle keeps its index and is simply never hit).
+fn read_triangles(path: &Path) -> anyhow::Result<Vec<[Vec3; 3]>> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let (mesh, _) = match MeshFormat::from_path(path) {
+        Some(MeshFormat::Ply) => ply::parse(path, &bytes)?,
+        Some(MeshFormat::Obj) => {
+            let mut warnings = Vec::new();
+            obj::parse_obj(path, &bytes, &mut |_, _| Vec::new(), &mut warnings)?
+        }
+        _ => {
+            return Err(anyhow!(
+                "{}: bench rays reads PLY or OBJ meshes (by extension)",
+                path.display()
+            ));
+        }
+    };
+    let n = mesh.positions.len();
+    if let Some((face, t)) = mesh
+        .triangles
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
+    {
+        return Err(anyhow!(
+            "{}: triangle {face} uses vertex {:?}, but the file has {n} vertices",
+            path.display(),
+            t
+        ));
+    }
+    if mesh.triangles.is_empty() {
+        return Err(anyhow!("{}: the file has no triangles", path.display()));
+    }
+    Ok((0..mesh.triangles.len()).map(|i| mesh.corners(i)).collect())
+}
+
+fn read_rays(path: &Path) -> anyhow::Result<Vec<TriangleRay>> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    if bytes.len() % 32 != 0 {
+        return Err(anyhow!(
+            "{}: {} bytes is not a whole number of 32-byte rays",
+            path.display(),
+            bytes.len()
+        ));
+    }
+    Ok(bytes
+        .chunks_exact(32)
+        .map(|r| {
+            let f = |k: usize| f32::from_le_bytes(r[4 * k..4 * k + 4].try_into().unwrap());
+            TriangleRay {
+                origin: Vec3::new(f(0), f(1), f(2)),
+                dir: Vec3::new(f(3), f(4), f(5)),
+                t_min: f(6),
+                t_max: f(7),
+            }
+        })
+        .collect())
+}
