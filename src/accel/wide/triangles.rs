@@ -213,7 +213,9 @@ impl TriangleBvh {
     #[inline(always)]
     fn closest_one<L: Lanes>(&self, l: L, ray: &TriangleRay, stats: &mut TraversalStats) -> Hit {
         let mut best = Hit::MISS;
-        if self.blocks.is_empty() || !(ray.t_min < ray.t_max) {
+        if self.blocks.is_empty()
+            || ray.t_min.partial_cmp(&ray.t_max) != Some(std::cmp::Ordering::Less)
+        {
             return best;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
@@ -248,7 +250,9 @@ impl TriangleBvh {
 
     #[inline(always)]
     fn any_one<L: Lanes>(&self, l: L, ray: &TriangleRay, stats: &mut TraversalStats) -> bool {
-        if self.blocks.is_empty() || !(ray.t_min < ray.t_max) {
+        if self.blocks.is_empty()
+            || ray.t_min.partial_cmp(&ray.t_max) != Some(std::cmp::Ordering::Less)
+        {
             return false;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
