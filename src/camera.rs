@@ -10,8 +10,51 @@
 //! `forward = normalize(look_at − position)`, `right = normalize(forward × up)`,
 //! `up' = right × forward`. Pixel (i, j), row 0 at the top, sample offset (sx, sy):
 //! `dir = normalize(forward + (2(i+sx)/W − 1)·tan(fov/2)·(W/H)·right + (1 − 2(j+sy)/H)·tan(fov/2)·up')`.
+//!
+//! [`CameraOptics`] adds what a pinhole lacks (the `[camera]` keys below); with its
+//! defaults the camera is the pinhole above, bit for bit.
+//!
+//! | key | type | default | meaning |
+//! |---|---|---|---|
+//! | `aperture` | number ≥ 0 | 0 | lens radius (0: pinhole) |
+//! | `focus_distance` | number > 0 | \|look_at − position\| | distance of the plane of focus along `forward` |
+//! | `focus_on` | [x, y, z] | none | focus on this point instead (its depth along `forward`) |
+//! | `shutter` | [open, close] | [0, 1] | the time interval rays are spread over (when anything moves) |
+//! | `motion` | `{ translate = [x, y, z] }` | none | the camera (position and look_at) moves by this over the shutter |
+//!
+//! Thin lens: the pinhole direction `d` (with `d·forward = 1`) meets the plane of focus at
+//! `F = position + focus_distance·d`; the ray starts at a point of the lens disk,
+//! `o = position + aperture·(lx·right + ly·up')` with `(lx, ly)` the sample's lens point
+//! mapped to the unit disk (Shirley–Chiu concentric map), and goes towards `F`. A point at
+//! depth `z` is therefore spread over a disk of radius
+//! `aperture·|z − focus_distance| / (z·focus_distance) · (H/2) / tan(fov/2)` pixels.
 
 use crate::math::{Ray, Vec3};
+use crate::render::sampler::CameraSample;
+
+/// The thin lens, shutter and motion of a camera (the pinhole's defaults: none).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraOptics {
+    /// Lens radius; 0 for a pinhole.
+    pub aperture: f32,
+    /// `None`: `|look_at − position|`.
+    pub focus_distance: Option<f32>,
+    /// `[open, close]`, `open ≤ close`.
+    pub shutter: [f32; 2],
+    /// Translation of the whole camera between shutter open and close.
+    pub motion: Option<Vec3>,
+}
+
+impl Default for CameraOptics {
+    fn default() -> Self {
+        CameraOptics {
+            aperture: 0.0,
+            focus_distance: None,
+            shutter: [0.0, 1.0],
+            motion: None,
+        }
+    }
+}
 
 /// The camera as written in a scene.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,6 +87,10 @@ pub enum CameraError {
     BadFov,
     /// Width or height zero.
     EmptyImage,
+    /// Negative or non-finite aperture, or a focus distance not > 0.
+    BadLens,
+    /// Shutter close before open, or not finite.
+    BadShutter,
 }
 
 impl std::fmt::Display for CameraError {
@@ -53,6 +100,10 @@ impl std::fmt::Display for CameraError {
             CameraError::UpParallel => "camera up is zero or parallel to the view direction",
             CameraError::BadFov => "camera fov must be between 0 and 180 degrees",
             CameraError::EmptyImage => "image width and height must be at least 1",
+            CameraError::BadLens => {
+                "camera aperture must be >= 0 and focus_distance > 0 (both finite)"
+            }
+            CameraError::BadShutter => "camera shutter must be [open, close] with open <= close",
         })
     }
 }
@@ -68,9 +119,113 @@ pub struct Camera {
     up: Vec3,
     inv_width: f32,
     inv_height: f32,
+    lens_radius: f32,
+    focus_distance: f32,
+    right_unit: Vec3,
+    up_unit: Vec3,
+    shutter: [f32; 2],
+    motion: Vec3,
 }
 
 impl Camera {
+    /// A thin-lens, possibly moving camera (see the module table).
+    pub fn with_optics(
+        desc: &CameraDesc,
+        optics: &CameraOptics,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, CameraError> {
+        let mut c = Camera::new(desc, width, height)?;
+        let focus = optics
+            .focus_distance
+            .unwrap_or((desc.look_at - desc.position).length());
+        let lens_ok = optics.aperture >= 0.0 && optics.aperture.is_finite();
+        let focus_ok = focus > 0.0 && focus.is_finite();
+        if !(lens_ok && focus_ok) {
+            return Err(CameraError::BadLens);
+        }
+        let [open, close] = optics.shutter;
+        if !(open.is_finite() && close.is_finite() && open <= close) {
+            return Err(CameraError::BadShutter);
+        }
+        let motion = optics.motion.unwrap_or(Vec3::ZERO);
+        if !motion.is_finite() {
+            return Err(CameraError::BadShutter);
+        }
+        c.lens_radius = optics.aperture;
+        c.focus_distance = focus;
+        c.shutter = optics.shutter;
+        c.motion = motion;
+        Ok(c)
+    }
+
+    /// The optics this camera was built with (focus as resolved).
+    pub fn optics(&self) -> CameraOptics {
+        CameraOptics {
+            aperture: self.lens_radius,
+            focus_distance: self.has_lens().then_some(self.focus_distance),
+            shutter: self.shutter,
+            motion: self.is_moving().then_some(self.motion),
+        }
+    }
+
+    /// Whether rays start on a lens disk (depth of field).
+    pub fn has_lens(&self) -> bool {
+        self.lens_radius > 0.0
+    }
+
+    /// Whether the camera itself moves during the shutter.
+    pub fn is_moving(&self) -> bool {
+        self.motion != Vec3::ZERO
+    }
+
+    /// `[open, close]`.
+    pub fn shutter(&self) -> [f32; 2] {
+        self.shutter
+    }
+
+    /// The time at fraction `f` of the shutter.
+    #[inline]
+    pub fn time_at(&self, f: f32) -> f32 {
+        self.shutter[0] + (self.shutter[1] - self.shutter[0]) * f
+    }
+
+    pub fn focus_distance(&self) -> f32 {
+        self.focus_distance
+    }
+
+    /// The ray of camera sample `s` through pixel `(i, j)`. With `timed`, the ray carries
+    /// the sample's time in the shutter (and a moving camera is where it is then);
+    /// otherwise time 0. A pinhole's ray is [`Camera::ray`]'s, bit for bit.
+    #[inline]
+    pub fn generate(&self, i: u32, j: u32, s: &CameraSample, timed: bool) -> Ray {
+        let (sx, sy) = s.film;
+        let u = 2.0 * (i as f32 + sx) * self.inv_width - 1.0;
+        let v = 1.0 - 2.0 * (j as f32 + sy) * self.inv_height;
+        let d = self.forward + self.right * u + self.up * v;
+        let (origin, time) = if timed {
+            (self.origin + self.motion * s.time, self.time_at(s.time))
+        } else {
+            (self.origin, 0.0)
+        };
+        if self.lens_radius > 0.0 {
+            let (lx, ly) = concentric_disk(s.lens);
+            let focus = origin + d * self.focus_distance;
+            let o = origin + (self.right_unit * lx + self.up_unit * ly) * self.lens_radius;
+            Ray {
+                origin: o,
+                dir: (focus - o).normalize(),
+                time,
+            }
+        } else {
+            Ray {
+                origin,
+                dir: d.normalize(),
+                time,
+            }
+        }
+    }
+
     pub fn new(desc: &CameraDesc, width: u32, height: u32) -> Result<Self, CameraError> {
         if width == 0 || height == 0 {
             return Err(CameraError::EmptyImage);
@@ -96,6 +251,12 @@ impl Camera {
             up: up * tan_half,
             inv_width: 1.0 / width as f32,
             inv_height: 1.0 / height as f32,
+            lens_radius: 0.0,
+            focus_distance: 1.0,
+            right_unit: right,
+            up_unit: up,
+            shutter: [0.0, 1.0],
+            motion: Vec3::ZERO,
         })
     }
 
@@ -116,9 +277,102 @@ impl Camera {
     }
 }
 
+/// The unit square onto the unit disk, preserving strata (Shirley & Chiu 1997).
+#[inline]
+pub fn concentric_disk((a, b): (f32, f32)) -> (f32, f32) {
+    let (x, y) = (2.0 * a - 1.0, 2.0 * b - 1.0);
+    if x == 0.0 && y == 0.0 {
+        return (0.0, 0.0);
+    }
+    let (r, phi) = if x.abs() > y.abs() {
+        (x, std::f32::consts::FRAC_PI_4 * (y / x))
+    } else {
+        (
+            y,
+            std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (x / y),
+        )
+    };
+    (r * phi.cos(), r * phi.sin())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn sample(film: (f32, f32), lens: (f32, f32), time: f32) -> CameraSample {
+        CameraSample { film, lens, time }
+    }
+
+    #[test]
+    fn pinhole_generate_is_ray_bit_for_bit() {
+        let cam = Camera::new(&CameraDesc::default(), 7, 5).unwrap();
+        for (i, j, sx, sy) in [(0, 0, 0.5, 0.5), (6, 4, 0.1, 0.9), (3, 2, 0.0, 0.999)] {
+            let s = sample((sx, sy), (0.3, 0.8), 0.7);
+            assert_eq!(cam.generate(i, j, &s, false), cam.ray(i, j, sx, sy));
+        }
+    }
+
+    #[test]
+    fn thin_lens_rays_of_a_pixel_meet_on_the_plane_of_focus() {
+        let desc = CameraDesc::default(); // at z = −5 looking at the origin
+        let optics = CameraOptics {
+            aperture: 0.5,
+            focus_distance: Some(8.0),
+            ..CameraOptics::default()
+        };
+        let cam = Camera::with_optics(&desc, &optics, 9, 9).unwrap();
+        let pin = cam.ray(2, 7, 0.25, 0.5);
+        // The pinhole ray reaches depth 8 (z = 3) at t = 8 / cos.
+        let target = pin.at(8.0 / pin.dir.z);
+        let mut spread = 0.0f32;
+        for k in 0..16 {
+            let lens = ((k % 4) as f32 / 4.0 + 0.1, (k / 4) as f32 / 4.0 + 0.1);
+            let r = cam.generate(2, 7, &sample((0.25, 0.5), lens, 0.0), false);
+            assert!((r.origin.z + 5.0).abs() < 1e-6, "starts on the lens plane");
+            let off = (r.origin - desc.position).length();
+            assert!(off <= 0.5 + 1e-6);
+            spread = spread.max(off);
+            let at = r.at((3.0 - r.origin.z) / r.dir.z);
+            assert!((at - target).length() < 1e-4, "{at} vs {target}");
+        }
+        assert!(spread > 0.3, "lens samples reach out towards the rim");
+    }
+
+    #[test]
+    fn moving_camera_is_where_the_time_says() {
+        let optics = CameraOptics {
+            shutter: [1.0, 3.0],
+            motion: Some(Vec3::new(2.0, 0.0, 0.0)),
+            ..CameraOptics::default()
+        };
+        let cam = Camera::with_optics(&CameraDesc::default(), &optics, 4, 4).unwrap();
+        let r = cam.generate(1, 1, &sample((0.5, 0.5), (0.5, 0.5), 0.25), true);
+        assert_eq!(r.time, 1.5);
+        assert!((r.origin - Vec3::new(0.5, 0.0, -5.0)).length() < 1e-6);
+        let bad = CameraOptics {
+            shutter: [2.0, 1.0],
+            ..CameraOptics::default()
+        };
+        assert_eq!(
+            Camera::with_optics(&CameraDesc::default(), &bad, 4, 4),
+            Err(CameraError::BadShutter)
+        );
+    }
+
+    #[test]
+    fn concentric_map_stays_in_the_disk_and_keeps_area() {
+        let mut inside_half = 0;
+        for a in 0..32 {
+            for b in 0..32 {
+                let (x, y) = concentric_disk(((a as f32 + 0.5) / 32.0, (b as f32 + 0.5) / 32.0));
+                let r2 = x * x + y * y;
+                assert!(r2 <= 1.0 + 1e-6);
+                inside_half += (r2 < 0.5) as u32;
+            }
+        }
+        // Area preserving: half the square lands within radius √½.
+        assert!((inside_half as f32 / 1024.0 - 0.5).abs() < 0.03);
+    }
 
     #[test]
     fn centre_pixel_looks_forward_and_corners_span_the_fov() {

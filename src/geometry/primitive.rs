@@ -49,7 +49,19 @@ impl Primitive {
 
     /// Full surface data for a hit this primitive returned for `ray`.
     pub fn interaction(&self, ray: &Ray, hit: &ShapeHit, index: u32) -> SurfaceInteraction {
-        match &self.transform {
+        self.interaction_with(ray, hit, index, self.transform.as_deref())
+    }
+
+    /// [`Primitive::interaction`] with the shape placed by `transform` instead of its own
+    /// (a moving primitive's placement at the ray's time).
+    pub fn interaction_with(
+        &self,
+        ray: &Ray,
+        hit: &ShapeHit,
+        index: u32,
+        transform: Option<&Transform>,
+    ) -> SurfaceInteraction {
+        match transform {
             None => {
                 let (s, a) = self.shape.surface_full(ray, hit);
                 SurfaceInteraction {

@@ -2,6 +2,7 @@
 //! robust ray spawning and deterministic random numbers.
 
 mod aabb;
+mod motion;
 mod offset;
 mod ray;
 mod rng;
@@ -9,6 +10,7 @@ mod transform;
 
 pub use aabb::Aabb;
 pub use glam::Vec3;
+pub use motion::{Keyframe, Motion};
 pub use offset::offset_origin;
 pub use ray::Ray;
 pub use rng::Rng;

@@ -22,12 +22,12 @@
 
 use super::explain::centre_ray;
 use super::integrator::{MediumStack, RayKind, Recorder, Whitted};
-use super::{Image, RayStats, sampler};
+use super::{Image, RayStats};
 use crate::accel::TraversalStats;
 use crate::geometry::SurfaceInteraction;
 use crate::io::image_out::{ImageFormat, WriteError, write_atomically};
 use crate::io::write_image;
-use crate::math::{Color, Ray, Rng, Vec3};
+use crate::math::{Color, Ray, Vec3};
 use crate::render::film::encode_srgb;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -178,16 +178,14 @@ fn pixel(
         // The sample loop of `renderer::render_pixel`, with a recorder; the tests check
         // that its counts add up to the render's. At one sample that sample is the
         // centre ray, so it also gives the first hit.
-        let mut rng = Rng::for_pixel(x, y, scene.settings.seed);
         let mut stats = RayStats::default();
         let mut rec = AovRecorder {
             capture: first_hit && n == 1,
             ..AovRecorder::default()
         };
-        sampler::for_each_sample(n, &mut rng, |sx, sy| {
-            let ray = scene.camera.ray(x, y, sx, sy);
+        super::renderer::for_each_primary_ray(scene, x, y, n, |ray| {
             stats.primary += 1;
-            integrator.trace_with(&ray, 0, &media, &mut stats, &mut rec);
+            integrator.trace_with(ray, 0, &media, &mut stats, &mut rec);
         });
         d.tree_depth = rec.deepest;
         d.traversal = stats.traversal;

@@ -10,12 +10,12 @@
 //! `docs/explain.md`), [`to_dot`] (Graphviz) and [`to_svg`] (the rays over a small render).
 
 use super::integrator::{LightEvent, MediumStack, RayKind, Recorder, Whitted};
-use super::{Image, RayStats, sampler};
+use super::{Image, RayStats};
 use crate::accel::{AccelKind, TraversalStats};
 use crate::camera::Camera;
 use crate::geometry::SurfaceInteraction;
 use crate::io::ImageFormat;
-use crate::math::{Color, Ray, Rng, Vec3};
+use crate::math::{Color, Ray, Vec3};
 use crate::scene::Scene;
 use crate::shading::{LightSample, PhongTerms};
 use serde_json::{Value, json};
@@ -79,8 +79,12 @@ pub struct RayNode {
     pub children: Vec<RayNode>,
     /// Children not traced because they would be deeper than `max_depth`.
     pub cut_off: Vec<CutOff>,
-    /// The radiance this ray returns: `I_Phong + Σ weight·child.total`.
+    /// The radiance this ray returns: `I_Phong + Σ weight·child.total`, times
+    /// [`RayNode::absorbed`] when set.
     pub total: Color,
+    /// The Beer–Lambert transmittance of the ray's path inside an absorbing object, when
+    /// it travelled in one.
+    pub absorbed: Option<Color>,
 }
 
 /// What a ray hit.
@@ -237,6 +241,7 @@ impl RayNode {
             children: Vec::new(),
             cut_off: Vec::new(),
             total: Color::ZERO,
+            absorbed: None,
         }
     }
 }
@@ -372,6 +377,12 @@ impl Recorder for TreeRecorder<'_> {
         }
     }
 
+    fn absorbed(&mut self, transmittance: Color) {
+        if let Some(node) = self.current() {
+            node.absorbed = Some(transmittance);
+        }
+    }
+
     fn end_ray(&mut self, total: Color) {
         let Some(mut node) = self.open.pop() else {
             return;
@@ -385,11 +396,10 @@ impl Recorder for TreeRecorder<'_> {
 }
 
 /// The primary ray of pixel `(x, y)` at its single sample, placed by the renderer's own
-/// sampler (the pixel centre).
+/// sampler (the pixel centre; with a lens or a shutter, the renderer's lens point and time).
 pub fn centre_ray(scene: &Scene, x: u32, y: u32) -> Ray {
     let mut ray = scene.camera.ray(x, y, 0.5, 0.5);
-    let mut rng = Rng::for_pixel(x, y, scene.settings.seed);
-    sampler::for_each_sample(1, &mut rng, |sx, sy| ray = scene.camera.ray(x, y, sx, sy));
+    super::renderer::for_each_primary_ray(scene, x, y, 1, |r| ray = *r);
     ray
 }
 
@@ -546,6 +556,9 @@ fn node_lines(n: &RayNode, max_depth: u32) -> Vec<String> {
         }
     }
     l.push(format!("  I_Phong = {}", v3(n.phong())));
+    if let Some(t) = n.absorbed {
+        l.push(format!("  absorbed on the way: total x {}", v3(t)));
+    }
     for c in &n.children {
         l.push(format!(
             "  {} = {:.4} × {} = {}   ({} ray below)",

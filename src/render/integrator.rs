@@ -14,9 +14,9 @@
 
 use super::RayStats;
 use crate::geometry::SurfaceInteraction;
-use crate::math::{Color, Ray, Vec3, offset_origin};
+use crate::math::{Color, Ray, Rng, Vec3, offset_origin};
 use crate::scene::Scene;
-use crate::shading::{LightSample, PhongTerms, optics, phong_light};
+use crate::shading::{FresnelMode, LightSample, PhongTerms, optics, phong_light};
 
 /// The transparent objects a ray is inside, innermost last, with their indices.
 /// Holds up to 8 levels of nesting; deeper entries are not recorded.
@@ -51,6 +51,11 @@ impl MediumStack {
 
     pub fn depth(&self) -> usize {
         self.len as usize
+    }
+
+    /// The object the ray travels in (the innermost entered), if any.
+    pub fn innermost(&self) -> Option<u32> {
+        (self.len > 0).then(|| self.entries[self.len as usize - 1].0)
     }
 
     fn push(&mut self, object: u32, ior: f32) {
@@ -167,6 +172,11 @@ pub trait Recorder {
     /// A child of `kind` and `weight` was not traced: it would be deeper than `max_depth`.
     #[inline(always)]
     fn cut_off(&mut self, _kind: RayKind, _weight: f32) {}
+    /// The ray begun last travelled inside an absorbing object: its radiance is
+    /// `transmittance ·` (its Phong term and children), the Beer–Lambert factor of its
+    /// length. Called just before `end_ray`, only when the factor is not 1.
+    #[inline(always)]
+    fn absorbed(&mut self, _transmittance: Color) {}
     /// The ray begun last ends with radiance `total`.
     #[inline(always)]
     fn end_ray(&mut self, _total: Color) {}
@@ -221,12 +231,88 @@ impl<'a> Whitted<'a> {
             Color::ZERO
         } else {
             match scene.intersect(ray, f32::INFINITY, &mut stats.traversal) {
-                None => scene.settings.background,
-                Some(hit) => self.shade(ray, &hit, depth, media, stats, rec),
+                None => self.absorb(scene.settings.background, media, f32::INFINITY, rec),
+                Some(hit) => {
+                    let c = self.shade(ray, &hit, depth, media, stats, rec);
+                    self.absorb(c, media, hit.t, rec)
+                }
             }
         };
         rec.end_ray(color);
         color
+    }
+
+    /// Beer–Lambert over `distance` in the medium the ray travels in (if it absorbs).
+    #[inline]
+    fn absorb<R: Recorder>(
+        &self,
+        c: Color,
+        media: &MediumStack,
+        distance: f32,
+        rec: &mut R,
+    ) -> Color {
+        let Some(sigma) = media.innermost().and_then(|o| self.scene.absorption_of(o)) else {
+            return c;
+        };
+        let t = transmittance(sigma, distance);
+        rec.absorbed(t);
+        c * t
+    }
+
+    /// Whether the shadow ray reaches the light (`Some` with what arrives of it: 1 with
+    /// opaque shadows, the product of the crossed surfaces' `k_t` and of Beer–Lambert
+    /// inside them with `transparent_shadows`).
+    #[inline]
+    fn shadow(&self, shadow: &Ray, distance: f32, stats: &mut RayStats) -> Option<Color> {
+        let scene = self.scene;
+        if !scene.settings.transparent_shadows {
+            return (!scene.occluded(shadow, distance, &mut stats.traversal)).then_some(Color::ONE);
+        }
+        let mut through = Color::ONE;
+        let mut ray = *shadow;
+        let mut left = distance;
+        let mut travelled = 0.0f32;
+        // Where the ray entered each transparent object it is in (object, distance).
+        let mut inside: Vec<(u32, f32)> = Vec::new();
+        for _ in 0..64 {
+            let Some(hit) = scene.intersect(&ray, left, &mut stats.traversal) else {
+                return Some(through);
+            };
+            let prim = &scene.primitives[hit.primitive as usize];
+            let m = &scene.materials[prim.material as usize];
+            if !m.is_transparent() {
+                return None;
+            }
+            let entering = ray.dir.dot(hit.normal) < 0.0;
+            let k_t = match m.fresnel {
+                FresnelMode::Off => m.transmission,
+                mode => {
+                    let (n1, n2) = if entering { (1.0, m.ior) } else { (m.ior, 1.0) };
+                    let cos = ray.dir.dot(hit.normal).abs();
+                    m.transmission * (1.0 - fresnel(mode, cos, n1, n2))
+                }
+            };
+            through *= k_t;
+            travelled += hit.t;
+            if entering {
+                inside.push((prim.object, travelled));
+            } else {
+                let from = match inside.iter().rposition(|e| e.0 == prim.object) {
+                    Some(k) => inside.remove(k).1,
+                    None => 0.0, // the shadow ray started inside
+                };
+                if let Some(sigma) = scene.absorption_of(prim.object) {
+                    through *= transmittance(sigma, travelled - from);
+                }
+            }
+            if through.max_element() <= 0.0 {
+                return None;
+            }
+            let n_out = if entering { -hit.normal } else { hit.normal };
+            ray.origin = offset_origin(hit.point, n_out, scene.spawn_scale());
+            left -= hit.t;
+        }
+        None
     }
 
     fn shade<R: Recorder>(
@@ -255,15 +341,15 @@ impl<'a> Whitted<'a> {
         rec.ambient(color);
 
         let p_out = offset_origin(hit.shadow_point, n_geo, scene.spawn_scale());
-        for (index, light) in scene.lights.iter().enumerate() {
-            let Some(ls) = light.sample(hit.point) else {
+        let mut light = |index: usize, sample: Option<LightSample>, color: &mut Color| {
+            let Some(ls) = sample else {
                 rec.light(index, LightEvent::AtLight);
-                continue;
+                return;
             };
             // A light behind the geometric surface would only reach it through the solid.
             if n_geo.dot(ls.dir) <= 0.0 || n_shade.dot(ls.dir) <= 0.0 {
                 rec.light(index, LightEvent::Behind(ls));
-                continue;
+                return;
             }
             stats.shadow += 1;
             let shadow = Ray {
@@ -271,29 +357,60 @@ impl<'a> Whitted<'a> {
                 dir: ls.dir,
                 time: ray.time,
             };
-            if scene.occluded(&shadow, ls.distance, &mut stats.traversal) {
+            let Some(through) = self.shadow(&shadow, ls.distance, stats) else {
                 let event = LightEvent::Blocked {
                     light: ls,
                     ray: &shadow,
                 };
                 rec.light(index, event);
-                continue;
+                return;
+            };
+            let mut ls = ls;
+            if through != Color::ONE {
+                ls.intensity *= through;
             }
             let terms = phong_light(m, o, n_shade, ls.dir, v, ls.intensity);
-            color += terms.total();
+            *color += terms.total();
             let event = LightEvent::Lit {
                 light: ls,
                 ray: &shadow,
                 terms,
             };
             rec.light(index, event);
+        };
+        for (index, l) in scene.lights.iter().enumerate() {
+            light(index, l.sample(hit.point), &mut color);
+        }
+        if !scene.extended_lights.is_empty() {
+            let first = scene.lights.len();
+            // Jitter within each light's strata, seeded by the ray: the same point gets the
+            // same shadow rays however it is reached (render, explain, AOVs).
+            let mut rng = Rng::new(ray_hash(ray));
+            for (k, l) in scene.extended_lights.iter().enumerate() {
+                for s in 0..l.samples() {
+                    let jitter = (rng.next_f32(), rng.next_f32());
+                    light(first + k, l.sample(hit.point, s, jitter), &mut color);
+                }
+            }
         }
 
         let mut k_r = m.reflection;
         let mut reflected = RayKind::Reflected;
+        if m.fresnel != FresnelMode::Off && m.transmission <= 0.0 {
+            // An opaque dielectric: only its reflectance changes with the angle.
+            let n1 = media.current_ior();
+            k_r = fresnel(m.fresnel, -ray.dir.dot(n_shade), n1, m.ior);
+        }
         if m.transmission > 0.0 {
             let (n1, n2, inner) = media.cross(prim.object, m.ior, entering);
-            match optics::refract(ray.dir, n_geo_or_shade(n_shade, n_geo, ray.dir), n1 / n2) {
+            let normal = n_geo_or_shade(n_shade, n_geo, ray.dir);
+            let mut k_t = m.transmission;
+            if m.fresnel != FresnelMode::Off {
+                let f = fresnel(m.fresnel, -ray.dir.dot(normal), n1, n2);
+                k_r = f;
+                k_t = m.transmission * (1.0 - f);
+            }
+            match optics::refract(ray.dir, normal, n1 / n2) {
                 Some(dir) if depth < scene.settings.max_depth => {
                     stats.refracted += 1;
                     let next = Ray {
@@ -301,12 +418,12 @@ impl<'a> Whitted<'a> {
                         dir,
                         time: ray.time,
                     };
-                    let (kind, k_t) = (RayKind::Refracted, m.transmission);
+                    let kind = RayKind::Refracted;
                     color += k_t * self.trace_ray(kind, k_t, &next, depth + 1, &inner, stats, rec);
                 }
-                Some(_) => rec.cut_off(RayKind::Refracted, m.transmission), // black
+                Some(_) => rec.cut_off(RayKind::Refracted, k_t), // black
                 None => {
-                    k_r += m.transmission; // total internal reflection
+                    k_r += k_t; // total internal reflection
                     reflected = RayKind::TotalInternalReflection;
                 }
             }
@@ -328,6 +445,42 @@ impl<'a> Whitted<'a> {
         }
         color
     }
+}
+
+/// `exp(−σ·d)` per channel (1 where σ is 0, even over an infinite distance).
+#[inline]
+fn transmittance(sigma: Color, d: f32) -> Color {
+    let f = |s: f32| if s > 0.0 { (-s * d).exp() } else { 1.0 };
+    Color::new(f(sigma.x), f(sigma.y), f(sigma.z))
+}
+
+/// Reflectance by `mode` (not `Off`).
+#[inline]
+fn fresnel(mode: FresnelMode, cos_i: f32, n1: f32, n2: f32) -> f32 {
+    match mode {
+        FresnelMode::Schlick => optics::fresnel_schlick(cos_i, n1, n2),
+        _ => optics::fresnel_dielectric(cos_i, n1, n2),
+    }
+}
+
+/// A seed from a ray's bits: shading points reached by the same ray draw the same
+/// light samples.
+#[inline]
+fn ray_hash(ray: &Ray) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for v in [
+        ray.origin.x,
+        ray.origin.y,
+        ray.origin.z,
+        ray.dir.x,
+        ray.dir.y,
+        ray.dir.z,
+        ray.time,
+    ] {
+        h = (h ^ v.to_bits() as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        h ^= h >> 29;
+    }
+    h
 }
 
 /// The normal to refract about: the shading normal unless the ray grazes it from the

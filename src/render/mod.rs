@@ -2,10 +2,12 @@
 //! ([`sampler`]), the image they accumulate into ([`film`]) and the parallel loop over
 //! tiles that drives them ([`renderer`]).
 
+pub mod adaptive;
 pub mod aov;
 pub mod explain;
 pub mod fast;
 pub mod film;
+pub mod filter;
 pub mod heatmap;
 pub mod integrator;
 pub mod renderer;

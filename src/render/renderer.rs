@@ -2,9 +2,19 @@
 //! and each tile's pixels and ray counts come back to be written in place. A pixel's
 //! samples depend only on its coordinates and the seed, so any thread count or tile
 //! order gives the same image.
+//!
+//! Three ways to fill a tile, chosen by the scene's settings:
+//! - **plain** (box filter of radius ½, the default): each pixel is the mean of its own
+//!   samples;
+//! - **filtered** (any other filter): each sample is splatted, weighted by the filter, into
+//!   every pixel within the radius, in this tile or the next. Splats are summed in 32.32
+//!   fixed point, whose addition is exact and so order-free: the image is the same bit for
+//!   bit for any tiling and thread count;
+//! - **adaptive** (`samples = "adaptive"`, [`super::adaptive`]).
 
+use super::adaptive::{self, AdaptiveStats};
 use super::{Image, MediumStack, RayStats, Whitted, sampler};
-use crate::math::{Color, Rng};
+use crate::math::Color;
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -23,6 +33,8 @@ pub struct RenderOptions<'a> {
     pub progress: Option<Progress<'a>>,
     /// Set it to stop early; tiles already rendered are kept.
     pub cancel: Option<&'a AtomicBool>,
+    /// Tile edge in pixels; `None`: [`TILE`]. The image does not depend on it.
+    pub tile: Option<u32>,
 }
 
 #[derive(Clone, Debug)]
@@ -32,6 +44,8 @@ pub struct RenderOutput {
     pub elapsed: Duration,
     /// False when cancelled before every tile was rendered.
     pub complete: bool,
+    /// With adaptive supersampling: rays traced against a full subdivision.
+    pub adaptive: Option<AdaptiveStats>,
 }
 
 /// Renders `scene` with its own settings.
@@ -43,14 +57,25 @@ pub fn render(scene: &Scene, options: &RenderOptions) -> RenderOutput {
     }
 }
 
-/// A finished tile: its corner, its pixels row by row, and what tracing it cost.
-type TileResult = (u32, u32, Vec<Color>, RayStats);
+/// What one tile produced.
+enum TileOut {
+    /// Its pixels, row by row.
+    Pixels(Vec<Color>),
+    /// Filter splats over the tile grown by the filter's reach (clipped to the image).
+    Splats(Splats),
+    /// Its pixels, row by row, and what adaptive sampling traced.
+    Adaptive(Vec<Color>, AdaptiveStats),
+}
+
+/// A finished tile: its corner, what it produced, and what tracing it cost.
+type TileResult = (u32, u32, TileOut, RayStats);
 
 fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
     let start = Instant::now();
     let (w, h) = (scene.settings.width, scene.settings.height);
-    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE))
-        .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
+    let tile = options.tile.unwrap_or(TILE).max(1);
+    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(tile))
+        .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| (tx * tile, ty * tile)))
         .collect();
     let done = AtomicUsize::new(0);
     let total = tiles.len();
@@ -60,26 +85,44 @@ fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
             if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                 return None;
             }
-            let (pixels, stats) = render_tile(scene, x0, y0);
+            let rect = (x0, y0, (x0 + tile).min(w), (y0 + tile).min(h));
+            let (out, stats) = render_tile(scene, rect);
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
             if let Some(p) = options.progress {
                 p(n, total);
             }
-            Some((x0, y0, pixels, stats))
+            Some((x0, y0, out, stats))
         })
         .collect();
     let mut image = Image::new(w, h);
     let mut stats = RayStats::default();
     let mut complete = true;
+    let mut adaptive = None;
+    let mut film: Vec<[i64; 4]> = Vec::new();
     for r in results {
-        let Some((x0, y0, pixels, s)) = r else {
+        let Some((x0, y0, out, s)) = r else {
             complete = false;
             continue;
         };
         stats += s;
-        let tw = TILE.min(w - x0);
-        for (k, c) in pixels.into_iter().enumerate() {
-            image.set(x0 + k as u32 % tw, y0 + k as u32 / tw, c);
+        let tw = tile.min(w - x0);
+        match out {
+            TileOut::Pixels(pixels) => place(&mut image, x0, y0, tw, pixels),
+            TileOut::Adaptive(pixels, a) => {
+                *adaptive.get_or_insert_with(AdaptiveStats::default) += a;
+                place(&mut image, x0, y0, tw, pixels);
+            }
+            TileOut::Splats(sp) => {
+                if film.is_empty() {
+                    film = vec![[0; 4]; w as usize * h as usize];
+                }
+                sp.add_to(&mut film, w);
+            }
+        }
+    }
+    if !film.is_empty() {
+        for (p, acc) in image.pixels.iter_mut().zip(&film) {
+            *p = resolve(acc);
         }
     }
     RenderOutput {
@@ -87,22 +130,37 @@ fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
         stats,
         elapsed: start.elapsed(),
         complete,
+        adaptive,
     }
 }
 
-/// The pixels of the tile at `(x0, y0)`, row by row.
-fn render_tile(scene: &Scene, x0: u32, y0: u32) -> (Vec<Color>, RayStats) {
+fn place(image: &mut Image, x0: u32, y0: u32, tw: u32, pixels: Vec<Color>) {
+    for (k, c) in pixels.into_iter().enumerate() {
+        image.set(x0 + k as u32 % tw, y0 + k as u32 / tw, c);
+    }
+}
+
+/// The tile `[x0, x1) × [y0, y1)`.
+fn render_tile(scene: &Scene, (x0, y0, x1, y1): (u32, u32, u32, u32)) -> (TileOut, RayStats) {
     let s = &scene.settings;
-    let (x1, y1) = ((x0 + TILE).min(s.width), (y0 + TILE).min(s.height));
     let integrator = Whitted::new(scene);
     let mut stats = RayStats::default();
+    if let Some(a) = &s.adaptive {
+        let (pixels, counts) =
+            adaptive::render_tile(scene, &integrator, (x0, y0, x1, y1), a, &mut stats);
+        return (TileOut::Adaptive(pixels, counts), stats);
+    }
+    if !s.filter.is_pixel_box() {
+        let splats = splat_tile(scene, &integrator, (x0, y0, x1, y1), &mut stats);
+        return (TileOut::Splats(splats), stats);
+    }
     let mut pixels = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
     for y in y0..y1 {
         for x in x0..x1 {
             pixels.push(render_pixel(scene, &integrator, x, y, &mut stats));
         }
     }
-    (pixels, stats)
+    (TileOut::Pixels(pixels), stats)
 }
 
 /// One pixel: the average of its samples.
@@ -114,13 +172,149 @@ pub fn render_pixel(
     stats: &mut RayStats,
 ) -> Color {
     let n = scene.settings.samples.max(1);
-    let mut rng = Rng::for_pixel(x, y, scene.settings.seed);
     let mut sum = Color::ZERO;
     let media = MediumStack::default();
-    sampler::for_each_sample(n, &mut rng, |sx, sy| {
-        let ray = scene.camera.ray(x, y, sx, sy);
+    for_each_primary_ray(scene, x, y, n, |ray| {
         stats.primary += 1;
-        sum += integrator.trace(&ray, 0, &media, stats);
+        sum += integrator.trace(ray, 0, &media, stats);
     });
     sum / n as f32
+}
+
+/// Calls `f` with the primary ray of each of the `n` samples of pixel `(x, y)`, with the
+/// scene's sampler, lens and shutter, and the sample's offset in the pixel.
+#[inline]
+pub fn for_each_primary_ray(
+    scene: &Scene,
+    x: u32,
+    y: u32,
+    n: u32,
+    mut f: impl FnMut(&crate::math::Ray),
+) {
+    for_each_primary_sample(scene, x, y, n, |ray, _| f(ray));
+}
+
+/// [`for_each_primary_ray`], also giving each sample's film offset.
+#[inline]
+fn for_each_primary_sample(
+    scene: &Scene,
+    x: u32,
+    y: u32,
+    n: u32,
+    mut f: impl FnMut(&crate::math::Ray, (f32, f32)),
+) {
+    let s = &scene.settings;
+    let dims = scene.sample_dims();
+    sampler::for_each_camera_sample(s.sampler, n, (x, y), s.seed, dims, |cs| {
+        let ray = scene.camera.generate(x, y, &cs, dims.time);
+        f(&ray, cs.film);
+    });
+}
+
+/// 32.32 fixed point: exact, order-free sums of splats.
+const FIXED: f64 = 4_294_967_296.0;
+
+#[inline]
+fn fixed(v: f32) -> i64 {
+    // `as` saturates (and sends NaN to 0), so one wild sample cannot wrap the sum.
+    (v as f64 * FIXED).round() as i64
+}
+
+fn resolve(acc: &[i64; 4]) -> Color {
+    if acc[3] <= 0 {
+        return Color::ZERO;
+    }
+    let wsum = acc[3] as f64;
+    Color::new(
+        (acc[0] as f64 / wsum) as f32,
+        (acc[1] as f64 / wsum) as f32,
+        (acc[2] as f64 / wsum) as f32,
+    )
+}
+
+/// Weighted radiance and weight sums over a rectangle of the image.
+struct Splats {
+    x0: u32,
+    y0: u32,
+    w: u32,
+    h: u32,
+    acc: Vec<[i64; 4]>,
+}
+
+impl Splats {
+    fn add_to(&self, film: &mut [[i64; 4]], width: u32) {
+        for j in 0..self.h {
+            for i in 0..self.w {
+                let src = &self.acc[(j * self.w + i) as usize];
+                let dst = &mut film[((self.y0 + j) * width + self.x0 + i) as usize];
+                for c in 0..4 {
+                    dst[c] += src[c];
+                }
+            }
+        }
+    }
+}
+
+/// Traces the tile's samples and splats each into the pixels its filter reaches.
+fn splat_tile(
+    scene: &Scene,
+    integrator: &Whitted,
+    (x0, y0, x1, y1): (u32, u32, u32, u32),
+    stats: &mut RayStats,
+) -> Splats {
+    let s = &scene.settings;
+    let filter = s.filter;
+    let reach = filter.reach();
+    let (w, h) = (s.width, s.height);
+    let (ax0, ay0) = (x0.saturating_sub(reach), y0.saturating_sub(reach));
+    let (ax1, ay1) = ((x1 + reach).min(w), (y1 + reach).min(h));
+    let (aw, ah) = (ax1 - ax0, ay1 - ay0);
+    let mut acc = vec![[0i64; 4]; (aw * ah) as usize];
+    let n = s.samples.max(1);
+    let media = MediumStack::default();
+    let span = 2 * reach as usize + 1;
+    let mut wx = vec![0.0f32; span];
+    let mut wy = vec![0.0f32; span];
+    for y in y0..y1 {
+        for x in x0..x1 {
+            for_each_primary_sample(scene, x, y, n, |ray, (sx, sy)| {
+                stats.primary += 1;
+                let c = integrator.trace(ray, 0, &media, stats);
+                let (px, py) = (x as f32 + sx, y as f32 + sy);
+                let (qx0, qy0) = (x.saturating_sub(reach).max(ax0), y.saturating_sub(reach));
+                let (qx1, qy1) = ((x + reach + 1).min(ax1), (y + reach + 1).min(ay1));
+                for (k, qx) in (qx0..qx1).enumerate() {
+                    wx[k] = filter.weight_1d(px - (qx as f32 + 0.5));
+                }
+                for (k, qy) in (qy0..qy1).enumerate() {
+                    wy[k] = filter.weight_1d(py - (qy as f32 + 0.5));
+                }
+                for (ky, qy) in (qy0..qy1).enumerate() {
+                    if wy[ky] == 0.0 {
+                        continue;
+                    }
+                    let row = ((qy - ay0) * aw) as usize;
+                    for (kx, qx) in (qx0..qx1).enumerate() {
+                        let wgt = wx[kx] * wy[ky];
+                        if wgt == 0.0 {
+                            continue;
+                        }
+                        let a = &mut acc[row + (qx - ax0) as usize];
+                        let v = c * wgt;
+                        a[0] += fixed(v.x);
+                        a[1] += fixed(v.y);
+                        a[2] += fixed(v.z);
+                        a[3] += fixed(wgt);
+                    }
+                }
+            });
+        }
+    }
+    Splats {
+        x0: ax0,
+        y0: ay0,
+        w: aw,
+        h: ah,
+        acc,
+    }
 }

@@ -2,10 +2,13 @@
 //! library user fills in by hand.
 
 use crate::accel::AccelKind;
-use crate::camera::CameraDesc;
+use crate::camera::{CameraDesc, CameraOptics};
 use crate::geometry::{Mesh, Shape};
-use crate::math::{Color, Transform};
-use crate::shading::{Light, Material};
+use crate::math::{Color, Motion, Transform};
+use crate::render::adaptive::Adaptive;
+use crate::render::filter::Filter;
+use crate::render::sampler::SamplerKind;
+use crate::shading::{ExtendedLight, Light, Material};
 use std::sync::Arc;
 
 /// The `[render]` table.
@@ -19,6 +22,10 @@ use std::sync::Arc;
 /// | `ambient` | [r, g, b] | [1, 1, 1] | ambient light `I_a` |
 /// | `accel` | string | `bvh` | accelerator (see `--accel`) |
 /// | `seed` | integer ≥ 0 | 0 | seed of the per-pixel sample streams |
+/// | `sampler` | `stratified` \| `sobol` | `stratified` | film sample pattern |
+/// | `filter`, `filter_radius` | string, number > 0 | `box`, 0.5 | reconstruction filter |
+/// | `samples = "adaptive"`, `threshold`, `max_depth` in `[render.adaptive]` | | off | Whitted's adaptive supersampling |
+/// | `transparent_shadows` | boolean | false | shadow rays pass through transparent objects, attenuated |
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
     pub width: u32,
@@ -29,6 +36,11 @@ pub struct RenderSettings {
     pub ambient: Color,
     pub accel: AccelKind,
     pub seed: u64,
+    pub sampler: SamplerKind,
+    pub filter: Filter,
+    /// `Some`: adaptive supersampling instead of `samples` per pixel.
+    pub adaptive: Option<Adaptive>,
+    pub transparent_shadows: bool,
 }
 
 impl Default for RenderSettings {
@@ -42,6 +54,10 @@ impl Default for RenderSettings {
             ambient: Color::ONE,
             accel: AccelKind::default(),
             seed: 0,
+            sampler: SamplerKind::default(),
+            filter: Filter::default(),
+            adaptive: None,
+            transparent_shadows: false,
         }
     }
 }
@@ -75,6 +91,14 @@ pub struct MeshObjectDesc {
     pub shared: bool,
 }
 
+/// An object that moves: its shape, placed by `object.transform` first and then by the
+/// motion's transform at the ray's time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MovingObjectDesc {
+    pub object: ObjectDesc,
+    pub motion: Motion,
+}
+
 /// A whole scene as plain data.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct SceneDesc {
@@ -84,6 +108,12 @@ pub struct SceneDesc {
     pub lights: Vec<Light>,
     pub objects: Vec<ObjectDesc>,
     pub meshes: Vec<MeshObjectDesc>,
+    /// Thin lens, shutter and camera motion (the pinhole's defaults: none).
+    pub optics: CameraOptics,
+    /// Spot, directional and area lights; numbered after [`SceneDesc::lights`].
+    pub extended_lights: Vec<ExtendedLight>,
+    /// Objects that move during the shutter, numbered after `objects` and `meshes`.
+    pub moving: Vec<MovingObjectDesc>,
     /// Repairs loaders made (skipped faces, missing textures), for the user to see.
     pub warnings: Vec<String>,
 }

@@ -6,13 +6,14 @@ mod builtin;
 mod desc;
 
 pub use builtin::default_scene_toml;
-pub use desc::{MeshObjectDesc, ObjectDesc, RenderSettings, SceneDesc};
+pub use desc::{MeshObjectDesc, MovingObjectDesc, ObjectDesc, RenderSettings, SceneDesc};
 
 use crate::accel::{Accel, AccelKind, TraversalStats};
 use crate::camera::{Camera, CameraError};
 use crate::geometry::{Mesh, MeshError, MeshTriangle, Primitive, Shape, SurfaceInteraction};
-use crate::math::{Aabb, Ray};
-use crate::shading::{Light, Material};
+use crate::math::{Aabb, Color, Motion, Ray, Vec3};
+use crate::render::sampler::Dims;
+use crate::shading::{ExtendedLight, Light, Material};
 use std::sync::Arc;
 
 /// Why a [`SceneDesc`] cannot become a [`Scene`].
@@ -36,6 +37,10 @@ pub enum BuildError {
     },
     #[error("image of {width}x{height} pixels is too large")]
     ImageTooLarge { width: u32, height: u32 },
+    #[error("moving object {object} cannot be placed (a singular transform at some time)")]
+    BadMotion { object: usize },
+    #[error("moving object {object} is unbounded (a plane cannot move)")]
+    UnboundedMotion { object: usize },
 }
 
 /// The largest coordinate magnitude among the bounded objects, the camera and the planes'
@@ -140,18 +145,110 @@ fn place_meshes(
     Ok(())
 }
 
+/// A primitive that moves: tested at the ray's time, after its bounds over the shutter.
+#[derive(Debug, Clone)]
+pub struct Moving {
+    pub motion: Motion,
+    /// World bounds over the whole shutter.
+    pub bounds: Aabb,
+}
+
+/// Lays out the moving objects as primitives (shape and own transform; the motion apart)
+/// with their bounds over the shutter.
+fn place_moving(
+    moving: Vec<MovingObjectDesc>,
+    materials: usize,
+    object_names: &mut Vec<Option<String>>,
+    shutter: [f32; 2],
+) -> Result<(Vec<Primitive>, Vec<Moving>), BuildError> {
+    let mut prims = Vec::with_capacity(moving.len());
+    let mut out = Vec::with_capacity(moving.len());
+    for m in moving {
+        let object = object_names.len();
+        if m.object.material >= materials {
+            return Err(BuildError::MissingMaterial {
+                object,
+                material: m.object.material,
+                count: materials,
+            });
+        }
+        let base = m.object.transform.filter(|t| !t.is_identity());
+        let local = m
+            .object
+            .shape
+            .bounds()
+            .ok_or(BuildError::UnboundedMotion { object })?;
+        let base_affine = base.map_or(glam::Affine3A::IDENTITY, |t| t.world_from_object);
+        let bounds = m.motion.bounds(local, &base_affine, shutter);
+        if !bounds.is_finite() {
+            return Err(BuildError::NonFinite { object });
+        }
+        // Every placement must be invertible; checking the keys and the ends is enough
+        // for scales that do not pass through zero (scales interpolate linearly).
+        for t in [shutter[0], shutter[1]] {
+            m.motion
+                .transform_at(t, base.as_ref())
+                .ok_or(BuildError::BadMotion { object })?;
+        }
+        object_names.push(m.object.name);
+        prims.push(Primitive {
+            shape: m.object.shape,
+            transform: base.map(Box::new),
+            material: m.object.material as u32,
+            object: object as u32,
+        });
+        out.push(Moving {
+            motion: m.motion,
+            bounds: bounds.padded(),
+        });
+    }
+    Ok((prims, out))
+}
+
+/// σ per object id from the material of the object's first primitive; empty if no
+/// material absorbs.
+fn absorption_table(
+    prims: &[Primitive],
+    materials: &[Material],
+    objects: usize,
+) -> Vec<Option<Color>> {
+    if materials.iter().all(|m| m.absorption == Vec3::ZERO) {
+        return Vec::new();
+    }
+    let mut t: Vec<Option<Option<Color>>> = vec![None; objects];
+    for p in prims {
+        let slot = &mut t[p.object as usize];
+        if slot.is_none() {
+            let m = &materials[p.material as usize];
+            *slot =
+                Some((m.absorption != Vec3::ZERO && m.is_transparent()).then_some(m.absorption));
+        }
+    }
+    t.into_iter().map(Option::flatten).collect()
+}
+
 /// A scene ready to render. Primitives with bounds come first (`0..bounded`, the items of
-/// the accelerator); unbounded ones (planes) follow and are tested against every ray.
+/// the accelerator); unbounded ones (planes) follow and are tested against every ray;
+/// moving ones come last (`moving_start..`), each tested at the ray's time against its
+/// bounds over the shutter and then its transform at that time. A still scene has none
+/// and pays nothing for them.
 #[derive(Debug, Clone)]
 pub struct Scene {
     pub settings: RenderSettings,
     pub camera: Camera,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
+    /// Spot, directional and area lights, numbered after `lights` in events.
+    pub extended_lights: Vec<ExtendedLight>,
     pub primitives: Vec<Primitive>,
     /// Object names (or `None`), indexed by [`Primitive::object`].
     pub object_names: Vec<Option<String>>,
     bounded: usize,
+    moving_start: usize,
+    moving: Vec<Moving>,
+    /// Beer–Lambert σ per object id (`None`: clear); empty when nothing absorbs.
+    absorption: Vec<Option<Color>>,
+    dims: Dims,
     accel: Accel,
     bounds: Aabb,
     spawn_scale: f32,
@@ -167,7 +264,8 @@ impl Scene {
                 height: r.height,
             });
         }
-        let camera = Camera::new(&desc.camera, r.width, r.height).map_err(BuildError::Camera)?;
+        let camera = Camera::with_optics(&desc.camera, &desc.optics, r.width, r.height)
+            .map_err(BuildError::Camera)?;
         let mut bounded = Vec::new();
         let mut unbounded = Vec::new();
         let mut object_names = Vec::with_capacity(desc.objects.len());
@@ -197,21 +295,70 @@ impl Scene {
         let bounds: Vec<Aabb> = bounded.iter().filter_map(Primitive::bounds).collect();
         let accel = Accel::build(desc.render.accel, &bounds);
         let n_bounded = bounded.len();
-        let all = bounds.iter().fold(Aabb::EMPTY, |a, &b| a.union(b));
+        let mut all = bounds.iter().fold(Aabb::EMPTY, |a, &b| a.union(b));
+        let (moving_prims, moving) = place_moving(
+            desc.moving,
+            materials.len(),
+            &mut object_names,
+            desc.optics.shutter,
+        )?;
+        for m in &moving {
+            all = all.union(m.bounds);
+        }
         let spawn_scale = spawn_scale(&all, &desc.camera, &unbounded);
         bounded.extend(unbounded);
+        let moving_start = bounded.len();
+        bounded.extend(moving_prims);
+        let absorption = absorption_table(&bounded, &materials, object_names.len());
+        let dims = Dims {
+            lens: camera.has_lens(),
+            time: camera.is_moving() || !moving.is_empty(),
+        };
         Ok(Scene {
             settings: desc.render,
             camera,
             materials,
             lights: desc.lights,
+            extended_lights: desc.extended_lights,
             primitives: bounded,
             object_names,
             bounded: n_bounded,
+            moving_start,
+            moving,
+            absorption,
+            dims,
             accel,
             bounds: all,
             spawn_scale,
         })
+    }
+
+    /// Which sample dimensions beyond the film the camera and the scene need.
+    #[inline]
+    pub fn sample_dims(&self) -> Dims {
+        self.dims
+    }
+
+    /// Whether anything (an object or the camera) moves during the shutter.
+    pub fn has_motion(&self) -> bool {
+        self.dims.time
+    }
+
+    /// The moving primitives' motions and shutter bounds, in primitive order from
+    /// [`Scene::moving_start`].
+    pub fn moving(&self) -> &[Moving] {
+        &self.moving
+    }
+
+    /// Index of the first moving primitive (all of them follow).
+    pub fn moving_start(&self) -> usize {
+        self.moving_start
+    }
+
+    /// Beer–Lambert σ inside object `object`, if it absorbs.
+    #[inline]
+    pub fn absorption_of(&self, object: u32) -> Option<Color> {
+        self.absorption.get(object as usize).copied().flatten()
     }
 
     /// The scene's typical coordinate magnitude, for [`crate::math::offset_origin`].
@@ -255,23 +402,70 @@ impl Scene {
             Some(hit.t)
         });
         let mut t_max = t;
-        for (i, p) in prims.iter().enumerate().skip(self.bounded) {
+        for (i, p) in prims[..self.moving_start]
+            .iter()
+            .enumerate()
+            .skip(self.bounded)
+        {
             stats.primitive_tests += 1;
             if let Some(hit) = p.intersect(ray, t_max) {
                 t_max = hit.t;
                 best = Some((i as u32, hit));
             }
         }
-        best.map(|(i, hit)| prims[i as usize].interaction(ray, &hit, i))
+        if self.moving.is_empty() {
+            return best.map(|(i, hit)| prims[i as usize].interaction(ray, &hit, i));
+        }
+        let mut moved = None;
+        for (k, m) in self.moving.iter().enumerate() {
+            let i = self.moving_start + k;
+            if let Some((hit, tf)) = self.intersect_moving(i, m, ray, t_max, stats) {
+                t_max = hit.t;
+                best = Some((i as u32, hit));
+                moved = Some(tf);
+            }
+        }
+        best.map(|(i, hit)| match (i as usize >= self.moving_start, moved) {
+            (true, Some(tf)) => prims[i as usize].interaction_with(ray, &hit, i, Some(&tf)),
+            _ => prims[i as usize].interaction(ray, &hit, i),
+        })
+    }
+
+    /// Moving primitive `i` at the ray's time: its shutter bounds first, then the shape
+    /// in its placement at that time.
+    #[inline]
+    fn intersect_moving(
+        &self,
+        i: usize,
+        m: &Moving,
+        ray: &Ray,
+        t_max: f32,
+        stats: &mut TraversalStats,
+    ) -> Option<(crate::geometry::ShapeHit, crate::math::Transform)> {
+        stats.nodes += 1;
+        m.bounds.hit_interval(ray, ray.dir.recip(), 0.0, t_max)?;
+        let p = &self.primitives[i];
+        let tf = m.motion.transform_at(ray.time, p.transform.as_deref())?;
+        stats.primitive_tests += 1;
+        let hit = p.shape.intersect(&tf.ray_to_object(ray), t_max)?;
+        Some((hit, tf))
     }
 
     /// Whether anything lies on the ray with `0 < t < t_max`.
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats) -> bool {
         let prims = &self.primitives;
-        for p in &prims[self.bounded..] {
+        for p in &prims[self.bounded..self.moving_start] {
             stats.primitive_tests += 1;
             if p.intersect(ray, t_max).is_some() {
+                return true;
+            }
+        }
+        for (k, m) in self.moving.iter().enumerate() {
+            if self
+                .intersect_moving(self.moving_start + k, m, ray, t_max, stats)
+                .is_some()
+            {
                 return true;
             }
         }

@@ -12,6 +12,13 @@
 //! | `reflection` | number in [0, 1] | 0 | `k_s`: weight of the reflected ray |
 //! | `transmission` | number in [0, 1] | 0 | `k_t`: weight of the refracted ray |
 //! | `ior` | number > 0 | 1.0 | index of refraction |
+//! | `fresnel` | `false`, `true` (exact), `"schlick"` | false | reflection/transmission weights from the dielectric Fresnel terms |
+//! | `absorption` | `{ color = [r, g, b], distance = d }` | none | Beer–Lambert inside the object: `color` is what is left after `d` |
+//!
+//! With `fresnel`, at each hit `k_s = F(θ, n₁, n₂)` and `k_t = transmission·(1 − F)`
+//! (`transmission > 0` still marks the object transparent); `reflection` must not be
+//! given. With `absorption`, radiance travelling a distance `s` inside the object is
+//! multiplied by `exp(−σ s)`, `σ = −ln(color)/d` per channel.
 
 use super::Pattern;
 use crate::geometry::SurfaceInteraction;
@@ -27,6 +34,21 @@ pub struct Material {
     pub reflection: f32,
     pub transmission: f32,
     pub ior: f32,
+    pub fresnel: FresnelMode,
+    /// Beer–Lambert coefficient σ per unit distance inside the object (zero: clear).
+    pub absorption: Color,
+}
+
+/// How reflection and transmission weights are chosen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FresnelMode {
+    /// The constants `reflection` and `transmission` (the lecture's k_s, k_t).
+    #[default]
+    Off,
+    /// The exact unpolarised dielectric Fresnel reflectance.
+    Exact,
+    /// Schlick's approximation.
+    Schlick,
 }
 
 impl Default for Material {
@@ -40,6 +62,8 @@ impl Default for Material {
             reflection: 0.0,
             transmission: 0.0,
             ior: 1.0,
+            fresnel: FresnelMode::Off,
+            absorption: Color::ZERO,
         }
     }
 }
@@ -60,6 +84,16 @@ impl Material {
         self.pattern
             .color_at_uv(hit.pattern_point, hit.normal, hit.uv)
             * hit.color
+    }
+
+    /// σ for "`color` is left after `distance`": `−ln(color)/distance` (a zero channel
+    /// absorbs everything: infinite σ).
+    pub fn absorption_from(color: Color, distance: f32) -> Color {
+        Color::new(
+            -color.x.ln() / distance,
+            -color.y.ln() / distance,
+            -color.z.ln() / distance,
+        )
     }
 
     /// Transparent objects enter the index-of-refraction stack.

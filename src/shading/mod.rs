@@ -8,8 +8,11 @@ mod pattern;
 mod phong;
 mod texture;
 
-pub use light::{Falloff, Light, LightSample, PointLight};
-pub use material::Material;
+pub use light::{
+    AreaLight, AreaShape, DirectionalLight, ExtendedLight, Falloff, Light, LightSample, PointLight,
+    SpotLight, orthonormal_basis,
+};
+pub use material::{FresnelMode, Material};
 pub use pattern::{Pattern, PatternKind};
 pub use phong::{PhongTerms, phong_light};
 pub use texture::{MAX_TEXELS, Texture, TextureError, srgb_to_linear};

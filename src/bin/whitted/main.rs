@@ -107,7 +107,7 @@ fn run_validate(path: &Path) -> Result<u8, Failure> {
         "{}: ok ({} objects, {} lights, {} materials, {}x{}, {} samples, depth {})",
         path.display(),
         scene.object_names.len(),
-        scene.lights.len(),
+        scene.lights.len() + scene.extended_lights.len(),
         scene.materials.len(),
         scene.settings.width,
         scene.settings.height,
@@ -128,7 +128,11 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
     let r = &mut desc.render;
     r.width = args.width.unwrap_or(r.width);
     r.height = args.height.unwrap_or(r.height);
-    r.samples = args.samples.unwrap_or(r.samples);
+    if let Some(n) = args.samples {
+        // A sample count replaces adaptive sampling too.
+        r.samples = n;
+        r.adaptive = None;
+    }
     r.max_depth = args.max_depth.unwrap_or(r.max_depth);
     r.accel = args.accel.unwrap_or(r.accel);
     let scene_name = args
@@ -150,6 +154,7 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
         threads: args.threads.map(|t| t as usize),
         progress: Some(&progress),
         cancel: Some(&CANCEL),
+        tile: None,
     };
     let out = render(&scene, &options);
     if let Some(b) = &bar {
@@ -208,15 +213,46 @@ fn progress_bar() -> Option<ProgressBar> {
 
 fn summary(scene: &Scene, out: &RenderOutput) -> String {
     let s = &out.stats;
+    let set = &scene.settings;
     let secs = out.elapsed.as_secs_f64();
     let m = |n: u64| format!("{:.2}M", n as f64 / 1e6);
+    let sampling = match (&set.adaptive, &out.adaptive) {
+        (Some(a), Some(counts)) => {
+            format!(
+                "adaptive (threshold {}, depth {})",
+                a.threshold, a.max_depth
+            ) + &format!(
+                "; {} primary rays where subdividing every pixel takes {}: saved {} ({:.1}%)",
+                counts.traced,
+                counts.uniform,
+                counts.saved(),
+                100.0 * counts.saved() as f64 / counts.uniform.max(1) as f64
+            )
+        }
+        _ => format!("{} spp", set.samples),
+    };
+    let mut extras = Vec::new();
+    if set.sampler != Default::default() {
+        extras.push(format!("sampler {}", set.sampler.name()));
+    }
+    if !set.filter.is_pixel_box() {
+        extras.push(format!(
+            "filter {} r {}",
+            set.filter.kind.name(),
+            set.filter.radius
+        ));
+    }
+    let extras = if extras.is_empty() {
+        String::new()
+    } else {
+        format!(", {}", extras.join(", "))
+    };
     format!(
-        "rendered {}x{} at {} spp, depth {}, accel {} in {:.3} s\n  rays: {} primary, {} shadow, {} reflected, {} refracted ({} total)\n  intersection tests: {} primitive, {} node; {:.2} Mrays/s",
-        scene.settings.width,
-        scene.settings.height,
-        scene.settings.samples,
-        scene.settings.max_depth,
-        scene.settings.accel,
+        "rendered {}x{} at {sampling}{extras}, depth {}, accel {} in {:.3} s\n  rays: {} primary, {} shadow, {} reflected, {} refracted ({} total)\n  intersection tests: {} primitive, {} node; {:.2} Mrays/s",
+        set.width,
+        set.height,
+        set.max_depth,
+        set.accel,
         secs,
         m(s.primary),
         m(s.shadow),

@@ -681,6 +681,7 @@ pub fn map_material(
         } else {
             1.0
         },
+        ..Material::default()
     }
 }
 

@@ -492,6 +492,7 @@ fn map_material(e: MtlEntry) -> MappedMaterial {
         reflection: 0.0,
         transmission: 0.0,
         ior: 1.0,
+        ..Material::default()
     };
     let illum = if e.illum == 10 { 2 } else { e.illum };
     match illum {

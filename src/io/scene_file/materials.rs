@@ -1,7 +1,8 @@
 //! `[materials.NAME]` tables and inline `material = { ... }` tables.
 
-use super::reader::{Result, Table, Value, array, color};
-use crate::shading::{Material, Pattern, PatternKind};
+use super::reader::{Result, Table, Value, array, color, fmt_vec};
+use crate::math::Color;
+use crate::shading::{FresnelMode, Material, Pattern, PatternKind};
 use toml::de::DeValue;
 
 /// Named materials in file order; `materials[i]` is called `names[i]`.
@@ -75,9 +76,66 @@ pub fn read_material(t: &Table) -> Result<Material> {
             "must be between 0 and 1",
         )?,
         ior: t.number_where("ior", Some(d.ior), |x| x > 0.0, "must be > 0")?,
+        fresnel: read_fresnel(t)?,
+        absorption: Color::ZERO,
     };
+    let mut m = m;
+    if m.fresnel != FresnelMode::Off
+        && let Some(v) = t.get("reflection")
+    {
+        return Err(t.error(
+            v.span(),
+            "`reflection` cannot be combined with `fresnel`: the Fresnel term sets it",
+        ));
+    }
+    if let Some(v) = t.get("absorption") {
+        if !m.is_transparent() {
+            return Err(t.error(
+                v.span(),
+                "`absorption` acts inside transparent objects: give `transmission` > 0",
+            ));
+        }
+        let a = Table::new(t.src, v, format!("absorption of {}", t.what))?;
+        let cv = a.required("color", "what is left of [r, g, b], each in (0, 1]")?;
+        let c = color(t.src, cv, "color")?;
+        if !(c.min_element() > 0.0 && c.max_element() <= 1.0) {
+            return Err(a.error(
+                cv.span(),
+                format!(
+                    "absorption `color` must be in (0, 1] per channel, found {}",
+                    fmt_vec(c)
+                ),
+            ));
+        }
+        let distance = a.number_where("distance", None, |x| x > 0.0, "must be > 0")?;
+        a.finish()?;
+        m.absorption = Material::absorption_from(c, distance);
+    }
     t.finish()?;
     Ok(m)
+}
+
+/// `fresnel = true` (exact), `false`, `"exact"` or `"schlick"`.
+fn read_fresnel(t: &Table) -> Result<FresnelMode> {
+    let Some(v) = t.get("fresnel") else {
+        return Ok(FresnelMode::Off);
+    };
+    match v.get_ref() {
+        DeValue::Boolean(true) => Ok(FresnelMode::Exact),
+        DeValue::Boolean(false) => Ok(FresnelMode::Off),
+        DeValue::String(s) if s == "exact" => Ok(FresnelMode::Exact),
+        DeValue::String(s) if s == "schlick" => Ok(FresnelMode::Schlick),
+        other => Err(t.error(
+            v.span(),
+            format!(
+                "`fresnel` must be true, false, \"exact\" or \"schlick\", found {}",
+                match other {
+                    DeValue::String(s) => format!("\"{s}\""),
+                    o => super::reader::type_name(o).to_string(),
+                }
+            ),
+        )),
+    }
 }
 
 fn read_pattern(t: &Table) -> Result<Pattern> {

@@ -10,13 +10,19 @@ mod reader;
 pub use error::SceneFileError;
 
 use crate::accel::AccelKind;
-use crate::camera::{Camera, CameraDesc, CameraError};
+use crate::camera::{Camera, CameraDesc, CameraError, CameraOptics};
 use crate::math::Vec3;
+use crate::render::adaptive::{self, Adaptive};
+use crate::render::filter::{Filter, FilterKind};
+use crate::render::sampler::SamplerKind;
 use crate::scene::{MAX_PIXELS, RenderSettings, SceneDesc};
-use crate::shading::{Falloff, Light, PointLight};
-use reader::{Result, Source, Table, array};
+use crate::shading::{
+    AreaLight, AreaShape, DirectionalLight, ExtendedLight, Falloff, Light, PointLight, SpotLight,
+};
+use reader::{Result, Source, Table, array, fmt_vec, numbers};
 use std::path::Path;
 use toml::de::DeTable;
+use toml::de::DeValue;
 
 /// Reads and checks the scene file at `path`.
 pub fn load_scene_file(path: &Path) -> Result<SceneDesc> {
@@ -41,14 +47,16 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<SceneDesc> {
         desc.render = read_render(&Table::new(&src, v, "[render]")?)?;
     }
     if let Some(v) = root.get("camera") {
-        desc.camera = read_camera(&Table::new(&src, v, "[camera]")?, &desc.render)?;
+        (desc.camera, desc.optics) = read_camera(&Table::new(&src, v, "[camera]")?, &desc.render)?;
     }
     let names = materials::read_named(&root)?;
     desc.materials = names.materials.clone();
     if let Some(v) = root.get("lights") {
         for item in array(&src, v, "lights", "an array of tables ([[lights]])")? {
-            desc.lights
-                .push(read_light(&Table::new(&src, item, "[[lights]] entry")?)?);
+            match read_light(&Table::new(&src, item, "[[lights]] entry")?)? {
+                AnyLight::Point(l) => desc.lights.push(l),
+                AnyLight::Extended(l) => desc.extended_lights.push(l),
+            }
         }
     }
     if let Some(v) = root.get("objects") {
@@ -63,10 +71,61 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<SceneDesc> {
 
 fn read_render(t: &Table) -> Result<RenderSettings> {
     let d = RenderSettings::default();
+    let adaptive_on = matches!(
+        t.get("samples").map(|v| v.get_ref()),
+        Some(DeValue::String(_))
+    );
+    let samples = if adaptive_on {
+        let (s, span) = t.string("samples")?.expect("a string");
+        if s != "adaptive" {
+            return Err(t.error(
+                span,
+                format!(
+                    "`samples` must be an integer from 1 to 65536 or \"adaptive\", found \"{s}\""
+                ),
+            ));
+        }
+        1
+    } else {
+        t.integer("samples", d.samples as u64, 1, 1 << 16)? as u32
+    };
+    let adaptive = match (t.get("adaptive"), adaptive_on) {
+        (None, false) => None,
+        (None, true) => Some(Adaptive::default()),
+        (Some(v), false) => {
+            return Err(t
+                .error(
+                    v.span(),
+                    "`adaptive` settings given but `samples` is not \"adaptive\"",
+                )
+                .with_help("set `samples = \"adaptive\"` to use them"));
+        }
+        (Some(v), true) => Some(read_adaptive(&Table::new(t.src, v, "[render.adaptive]")?)?),
+    };
+    let filter_kind = t
+        .choice("filter", &FilterKind::NAMES, FilterKind::from_name)?
+        .unwrap_or_default();
+    let radius = t.number_where(
+        "filter_radius",
+        Some(filter_kind.default_radius()),
+        |r| r > 0.0 && r <= 16.0,
+        "must be > 0 and at most 16 pixels",
+    )?;
+    let filter = Filter::new(filter_kind, radius);
+    if adaptive.is_some() && !filter.is_pixel_box() {
+        let span = t
+            .get("filter")
+            .or(t.get("filter_radius"))
+            .map_or(t.header_span(), |v| v.span());
+        return Err(t.error(
+            span,
+            "adaptive supersampling averages each pixel's own squares: it takes no `filter`",
+        ));
+    }
     let r = RenderSettings {
         width: t.integer("width", d.width as u64, 1, 1 << 20)? as u32,
         height: t.integer("height", d.height as u64, 1, 1 << 20)? as u32,
-        samples: t.integer("samples", d.samples as u64, 1, 1 << 16)? as u32,
+        samples,
         max_depth: t.integer("max_depth", d.max_depth as u64, 0, 1000)? as u32,
         background: t.color("background", d.background)?,
         ambient: t.color("ambient", d.ambient)?,
@@ -75,6 +134,12 @@ fn read_render(t: &Table) -> Result<RenderSettings> {
             Some((s, span)) => s.parse::<AccelKind>().map_err(|m| t.error(span, m))?,
         },
         seed: t.integer("seed", 0, 0, i64::MAX as u64)?,
+        sampler: t
+            .choice("sampler", &SamplerKind::NAMES, SamplerKind::from_name)?
+            .unwrap_or_default(),
+        filter,
+        adaptive,
+        transparent_shadows: t.boolean("transparent_shadows", false)?,
     };
     if r.width as u64 * r.height as u64 > MAX_PIXELS {
         let span = t.get("width").map_or(t.header_span(), |v| v.span());
@@ -90,7 +155,22 @@ fn read_render(t: &Table) -> Result<RenderSettings> {
     Ok(r)
 }
 
-fn read_camera(t: &Table, render: &RenderSettings) -> Result<CameraDesc> {
+fn read_adaptive(t: &Table) -> Result<Adaptive> {
+    let d = Adaptive::default();
+    let a = Adaptive {
+        threshold: t.number_where("threshold", Some(d.threshold), |x| x >= 0.0, "must be >= 0")?,
+        max_depth: t.integer(
+            "max_depth",
+            d.max_depth as u64,
+            0,
+            adaptive::MAX_DEPTH as u64,
+        )? as u32,
+    };
+    t.finish()?;
+    Ok(a)
+}
+
+fn read_camera(t: &Table, render: &RenderSettings) -> Result<(CameraDesc, CameraOptics)> {
     let d = CameraDesc::default();
     let c = CameraDesc {
         position: t.req_vec3("position")?,
@@ -112,23 +192,179 @@ fn read_camera(t: &Table, render: &RenderSettings) -> Result<CameraDesc> {
         let span = t.get(key).map_or(t.header_span(), |v| v.span());
         return Err(t.error(span, format!("degenerate camera: {e}")));
     }
+    let o = read_optics(t, &c)?;
     t.finish()?;
-    Ok(c)
+    Ok((c, o))
 }
 
-fn read_light(t: &Table) -> Result<Light> {
-    if t.choice("type", &["point"], |s| (s == "point").then_some(()))?
-        .is_none()
-    {
-        return Err(t.missing("type", "\"point\""));
-    }
-    let light = Light::Point(PointLight {
-        position: t.req_vec3("position")?,
-        color: t.color("color", Vec3::ONE)?,
-        falloff: t
-            .choice("falloff", &Falloff::NAMES, Falloff::from_name)?
-            .unwrap_or_default(),
-    });
+/// The thin lens, shutter and motion keys of `[camera]`.
+fn read_optics(t: &Table, c: &CameraDesc) -> Result<CameraOptics> {
+    let d = CameraOptics::default();
+    let aperture = t.number_where("aperture", Some(d.aperture), |a| a >= 0.0, "must be >= 0")?;
+    let distance = match t.get("focus_distance") {
+        None => None,
+        Some(_) => Some(t.number_where("focus_distance", None, |f| f > 0.0, "must be > 0")?),
+    };
+    let focus_distance = match (t.get("focus_on"), distance) {
+        (Some(v), Some(_)) => {
+            return Err(t.error(v.span(), "give `focus_distance` or `focus_on`, not both"));
+        }
+        (Some(v), None) => {
+            let p = reader::vec3(t.src, v, "focus_on")?;
+            let forward = (c.look_at - c.position).normalize();
+            let depth = (p - c.position).dot(forward);
+            if depth.is_nan() || depth <= 0.0 {
+                return Err(t.error(
+                    v.span(),
+                    format!("`focus_on` {} is not in front of the camera", fmt_vec(p)),
+                ));
+            }
+            Some(depth)
+        }
+        (None, d) => d,
+    };
+    let shutter = match t.get("shutter") {
+        None => d.shutter,
+        Some(v) => {
+            let s = numbers(t.src, v, "shutter", 2)?;
+            if s[0] > s[1] {
+                return Err(t.error(
+                    v.span(),
+                    format!("`shutter` closes ({}) before it opens ({})", s[1], s[0]),
+                ));
+            }
+            [s[0], s[1]]
+        }
+    };
+    let motion = match t.get("motion") {
+        None => None,
+        Some(v) => {
+            let m = Table::new(t.src, v, "camera motion")?;
+            let tr = m.req_vec3("translate")?;
+            m.finish()?;
+            Some(tr)
+        }
+    };
+    Ok(CameraOptics {
+        aperture,
+        focus_distance,
+        shutter,
+        motion,
+    })
+}
+
+/// A `[[lights]]` entry: the lecture's point light, or one of the others.
+enum AnyLight {
+    Point(Light),
+    Extended(ExtendedLight),
+}
+
+const LIGHT_TYPES: [&str; 4] = ["point", "spot", "directional", "area"];
+const AREA_SHAPES: [&str; 3] = ["rectangle", "disk", "sphere"];
+
+fn read_light(t: &Table) -> Result<AnyLight> {
+    let Some(kind) = t.choice("type", &LIGHT_TYPES, |s| {
+        LIGHT_TYPES.iter().position(|&n| n == s)
+    })?
+    else {
+        return Err(t.missing("type", "one of point, spot, directional, area"));
+    };
+    let falloff = |t: &Table| -> Result<Falloff> {
+        Ok(t.choice("falloff", &Falloff::NAMES, Falloff::from_name)?
+            .unwrap_or_default())
+    };
+    let light = match LIGHT_TYPES[kind] {
+        "point" => AnyLight::Point(Light::Point(PointLight {
+            position: t.req_vec3("position")?,
+            color: t.color("color", Vec3::ONE)?,
+            falloff: falloff(t)?,
+        })),
+        "spot" => {
+            let position = t.req_vec3("position")?;
+            let direction = match (t.get("direction"), t.get("look_at")) {
+                (Some(_), Some(v)) => {
+                    return Err(t.error(v.span(), "give `direction` or `look_at`, not both"));
+                }
+                (Some(_), None) => t.req_direction("direction")?.normalize(),
+                (None, Some(v)) => {
+                    let at = reader::vec3(t.src, v, "look_at")?;
+                    let d = (at - position).normalize_or_zero();
+                    if d == Vec3::ZERO {
+                        return Err(t.error(v.span(), "spot light `look_at` equals its `position`"));
+                    }
+                    d
+                }
+                (None, None) => {
+                    return Err(t.missing("direction", "a non-zero vector (or `look_at`)"));
+                }
+            };
+            let angle = t.number_where(
+                "angle",
+                Some(30.0),
+                |a| a > 0.0 && a <= 90.0,
+                "must be in (0, 90] degrees",
+            )?;
+            let inner = t.number_where(
+                "inner_angle",
+                Some(0.8 * angle),
+                |a| (0.0..=angle).contains(&a),
+                "must be between 0 and `angle`",
+            )?;
+            AnyLight::Extended(ExtendedLight::Spot(SpotLight {
+                position,
+                direction,
+                color: t.color("color", Vec3::ONE)?,
+                cos_outer: angle.to_radians().cos(),
+                cos_inner: inner.to_radians().cos(),
+                falloff: falloff(t)?,
+            }))
+        }
+        "directional" => AnyLight::Extended(ExtendedLight::Directional(DirectionalLight {
+            direction: t.req_direction("direction")?.normalize(),
+            color: t.color("color", Vec3::ONE)?,
+        })),
+        _ => {
+            let Some(shape) = t.choice("shape", &AREA_SHAPES, |s| {
+                AREA_SHAPES.iter().position(|&n| n == s)
+            })?
+            else {
+                return Err(t.missing("shape", "one of rectangle, disk, sphere"));
+            };
+            let position = t.req_vec3("position")?;
+            let radius = |t: &Table| t.number_where("radius", None, |r| r > 0.0, "must be > 0");
+            let shape = match AREA_SHAPES[shape] {
+                "rectangle" => {
+                    let (u, v) = (t.req_direction("u")?, t.req_direction("v")?);
+                    if u.cross(v).length_squared()
+                        <= 1e-12 * u.length_squared() * v.length_squared()
+                    {
+                        let span = t.get("v").map_or(t.header_span(), |x| x.span());
+                        return Err(t.error(span, "rectangle light edges `u` and `v` are parallel"));
+                    }
+                    AreaShape::Rectangle {
+                        center: position,
+                        u,
+                        v,
+                    }
+                }
+                "disk" => AreaShape::Disk {
+                    center: position,
+                    normal: t.req_direction("normal")?.normalize(),
+                    radius: radius(t)?,
+                },
+                _ => AreaShape::Sphere {
+                    center: position,
+                    radius: radius(t)?,
+                },
+            };
+            AnyLight::Extended(ExtendedLight::Area(AreaLight {
+                shape,
+                color: t.color("color", Vec3::ONE)?,
+                samples: t.integer("samples", 16, 1, 4096)? as u32,
+                falloff: falloff(t)?,
+            }))
+        }
+    };
     t.finish()?;
     Ok(light)
 }

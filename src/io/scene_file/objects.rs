@@ -15,8 +15,8 @@ use super::materials::{Named, read_material};
 use super::reader::{Result, Table, Value, array, fmt_vec, numbers, type_name, vec3};
 use crate::geometry::{Cone, Cuboid, Cylinder, Disk, Plane, Shape, Sphere, Triangle};
 use crate::io::mesh::{MeshOptions, load_mesh};
-use crate::math::{Transform, Vec3};
-use crate::scene::{MeshObjectDesc, ObjectDesc, SceneDesc};
+use crate::math::{Keyframe, Motion, Transform, Vec3};
+use crate::scene::{MeshObjectDesc, MovingObjectDesc, ObjectDesc, SceneDesc};
 use crate::shading::Material;
 use glam::{Affine3A, Mat4, Quat};
 use std::sync::Arc;
@@ -33,8 +33,14 @@ pub fn read_object_into(t: Table, named: &Named, desc: &mut SceneDesc) -> Result
         Some(("mesh", _)) => read_mesh(t, named, desc),
         Some(("instance", _)) => read_instance(t, named, desc),
         _ => {
-            let obj = read_object(t, named, &mut desc.materials)?;
-            desc.objects.push(obj);
+            let (obj, motion) = read_object(t, named, &mut desc.materials)?;
+            match motion {
+                None => desc.objects.push(obj),
+                Some(motion) => desc.moving.push(MovingObjectDesc {
+                    object: obj,
+                    motion,
+                }),
+            }
             Ok(())
         }
     }
@@ -121,11 +127,12 @@ fn read_instance(mut t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()
     Ok(())
 }
 
+/// A shape object, and its motion if it moves.
 pub fn read_object(
     mut t: Table,
     named: &Named,
     materials: &mut Vec<Material>,
-) -> Result<ObjectDesc> {
+) -> Result<(ObjectDesc, Option<Motion>)> {
     let (kind, kind_span) = t
         .string("type")?
         .ok_or_else(|| t.missing("type", &format!("one of {}", SHAPES.join(", "))))?;
@@ -199,13 +206,82 @@ pub fn read_object(
         None => None,
         Some(v) => Some(read_transform(&t, v)?),
     };
+    let motion = match t.get("motion") {
+        None => None,
+        Some(v) => {
+            if kind == "plane" {
+                return Err(t.error(v.span(), "a plane is unbounded and cannot move"));
+            }
+            Some(read_motion(&t, v)?)
+        }
+    };
     t.finish()?;
-    Ok(ObjectDesc {
-        name,
-        shape,
-        transform,
-        material,
-    })
+    Ok((
+        ObjectDesc {
+            name,
+            shape,
+            transform,
+            material,
+        },
+        motion,
+    ))
+}
+
+/// `motion = { translate = [x, y, z] }` (moved by that much per unit of time) or
+/// `motion = { keyframes = [{ time, translate, rotate, scale }, ...] }`.
+fn read_motion(t: &Table, v: &Value) -> Result<Motion> {
+    let m = Table::new(t.src, v, "motion")?;
+    let motion = match (m.get("translate"), m.get("keyframes")) {
+        (Some(_), Some(k)) => {
+            return Err(m.error(k.span(), "give `translate` or `keyframes`, not both"));
+        }
+        (Some(tr), None) => Motion::Velocity(vec3(t.src, tr, "translate")?),
+        (None, Some(k)) => {
+            let items = array(t.src, k, "keyframes", "an array of keyframe tables")?;
+            let mut keys = Vec::with_capacity(items.len());
+            for item in items {
+                let kt = Table::new(t.src, item, "keyframe")?;
+                let time = kt.number_where("time", None, |_| true, "is a number")?;
+                if let Some(last) = keys.last().map(|k: &Keyframe| k.time)
+                    && time <= last
+                {
+                    let span = kt.get("time").map_or(kt.header_span(), |x| x.span());
+                    return Err(kt.error(
+                        span,
+                        format!("keyframe times must increase ({time} after {last})"),
+                    ));
+                }
+                let r = kt.vec3("rotate", Vec3::ZERO)?;
+                let scale = match kt.get("scale") {
+                    None => Vec3::ONE,
+                    Some(sv) => match sv.get_ref() {
+                        DeValue::Array(_) => vec3(t.src, sv, "scale")?,
+                        _ => Vec3::splat(super::reader::number(t.src, sv, "scale")?),
+                    },
+                };
+                if scale.x * scale.y * scale.z == 0.0 {
+                    let span = kt.get("scale").map_or(kt.header_span(), |x| x.span());
+                    return Err(kt.error(span, "keyframe `scale` must not be zero on any axis"));
+                }
+                keys.push(Keyframe {
+                    time,
+                    translate: kt.vec3("translate", Vec3::ZERO)?,
+                    rotate: Quat::from_rotation_z(r.z.to_radians())
+                        * Quat::from_rotation_y(r.y.to_radians())
+                        * Quat::from_rotation_x(r.x.to_radians()),
+                    scale,
+                });
+                kt.finish()?;
+            }
+            Motion::keyframes(keys)
+                .ok_or_else(|| m.error(k.span(), "`keyframes` must hold at least one keyframe"))?
+        }
+        (None, None) => {
+            return Err(m.missing("translate", "a velocity [x, y, z], or `keyframes`"));
+        }
+    };
+    m.finish()?;
+    Ok(motion)
 }
 
 fn positive(t: &Table, key: &'static str) -> Result<f32> {

@@ -171,7 +171,7 @@ fn wrong_types_and_values_are_located() {
             (5, 16),
         ),
         (
-            "[[lights]]\ntype = \"spot\"\nposition = [0, 0, 0]\n",
+            "[[lights]]\ntype = \"laser\"\nposition = [0, 0, 0]\n",
             "unknown type",
             (2, 8),
         ),

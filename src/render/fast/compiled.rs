@@ -142,6 +142,32 @@ pub struct Compiled {
     /// Per light (the scene's order), per primitive: the reversed cone of shadow rays to
     /// that light that can be blocked by the primitive (`None`: always test).
     pub light_cones: Vec<Vec<Option<Cone>>>,
+    /// Why the kernels cannot render this scene (a feature they do not model), if so:
+    /// [`super::FastRenderer`] then renders its frames with the scalar renderer.
+    pub unsupported: Option<&'static str>,
+}
+
+/// What in `scene` the kernels do not model (distribution effects), if anything.
+pub fn unsupported(scene: &Scene) -> Option<&'static str> {
+    use crate::shading::FresnelMode;
+    let s = &scene.settings;
+    if !scene.extended_lights.is_empty() {
+        Some("spot, directional or area lights")
+    } else if scene.camera.has_lens() || scene.has_motion() {
+        Some("a thin lens or motion")
+    } else if !s.filter.is_pixel_box() || s.adaptive.is_some() {
+        Some("a reconstruction filter or adaptive sampling")
+    } else if s.transparent_shadows {
+        Some("transparent shadows")
+    } else if scene
+        .materials
+        .iter()
+        .any(|m| m.fresnel != FresnelMode::Off || m.absorption != Vec3::ZERO)
+    {
+        Some("Fresnel or absorbing materials")
+    } else {
+        None
+    }
 }
 
 impl Compiled {
@@ -180,6 +206,7 @@ impl Compiled {
             unbounded,
             balls,
             light_cones,
+            unsupported: unsupported(scene),
         }
     }
 

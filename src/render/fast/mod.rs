@@ -235,6 +235,9 @@ impl FastRenderer {
         let start = Instant::now();
         let (w, h) = (frame.width, frame.height);
         let camera = CameraFrame::new(&frame.camera, w, h)?;
+        if self.compiled.unsupported.is_some() {
+            return self.render_scalar(frame, image, start);
+        }
         if image.width != w || image.height != h {
             *image = Image::new(w, h);
         }
@@ -275,6 +278,47 @@ impl FastRenderer {
             rays,
             elapsed: start.elapsed(),
         })
+    }
+}
+
+impl FastRenderer {
+    /// A frame of a scene the kernels do not model, by the scalar renderer (the frame's
+    /// camera and size, the scene's own samples; the jitter and the view are not used).
+    fn render_scalar(
+        &self,
+        frame: &Frame,
+        image: &mut Image,
+        start: Instant,
+    ) -> Result<FrameStats, CameraError> {
+        let mut scene = (*self.scene).clone();
+        scene.camera = crate::camera::Camera::with_optics(
+            &frame.camera,
+            &self.scene_optics(),
+            frame.width,
+            frame.height,
+        )?;
+        scene.settings.width = frame.width;
+        scene.settings.height = frame.height;
+        let run = || {
+            let options = crate::render::RenderOptions {
+                threads: Some(rayon::current_num_threads()),
+                ..Default::default()
+            };
+            crate::render::render(&scene, &options)
+        };
+        let out = match &self.pool {
+            Some(pool) => pool.install(run),
+            None => run(),
+        };
+        *image = out.image;
+        Ok(FrameStats {
+            rays: out.stats,
+            elapsed: start.elapsed(),
+        })
+    }
+
+    fn scene_optics(&self) -> crate::camera::CameraOptics {
+        self.scene.camera.optics()
     }
 }
 

@@ -1,0 +1,623 @@
+//! Distribution ray tracing, checked by statistics and geometry rather than by eye:
+//! anti-aliasing error rates, reconstruction filters across tile edges, adaptive
+//! supersampling, the thin-lens blur radius, the motion-blur streak length, area-light
+//! penumbrae, Fresnel and Beer–Lambert — each against the formula it should obey.
+
+use whitted::camera::CameraOptics;
+use whitted::math::Motion;
+use whitted::prelude::*;
+use whitted::render::filter::{Filter, FilterKind};
+use whitted::render::integrator::MediumStack;
+use whitted::render::renderer::render_pixel;
+use whitted::render::sampler::SamplerKind;
+use whitted::render::{RayStats, Whitted};
+use whitted::scene::MovingObjectDesc;
+use whitted::shading::{AreaLight, AreaShape, ExtendedLight, Falloff, FresnelMode};
+
+/// Radiance exactly 1 wherever it is seen: ambient only, white, under white ambient light.
+fn glowing() -> Material {
+    Material {
+        ambient: 1.0,
+        diffuse: 0.0,
+        specular: 0.0,
+        ..Material::colored(Color::ONE)
+    }
+}
+
+fn camera(position: Vec3, look_at: Vec3, fov: f32) -> CameraDesc {
+    CameraDesc {
+        position,
+        look_at,
+        up: Vec3::Y,
+        fov_degrees: fov,
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Anti-aliasing
+
+/// A one-pixel image whose pixel a straight edge (at 30°, through its centre) half covers.
+fn half_covered(sampler: SamplerKind) -> Scene {
+    let mut d = SceneDesc::default();
+    d.render.width = 1;
+    d.render.height = 1;
+    d.render.sampler = sampler;
+    d.camera = camera(Vec3::ZERO, Vec3::Z, 10.0);
+    let m = d.add_material(glowing());
+    let (c, s) = (30f32.to_radians().cos(), 30f32.to_radians().sin());
+    let along = Vec3::new(c, s, 0.0) * 100.0;
+    let side = Vec3::new(-s, c, 0.0) * 100.0;
+    let at = Vec3::new(0.0, 0.0, 10.0);
+    d.add_object(Triangle::new([at - along, at + along, at + side], None), m);
+    Scene::build(d).unwrap()
+}
+
+/// RMS error of the pixel against the true coverage 0.5 over `seeds` seeds, and the mean.
+fn coverage_error(scene: &mut Scene, n: u32, seeds: u64) -> (f64, f64) {
+    scene.settings.samples = n;
+    let (mut sq, mut sum) = (0.0, 0.0);
+    for seed in 0..seeds {
+        scene.settings.seed = seed;
+        let integrator = Whitted::new(scene);
+        let v = render_pixel(scene, &integrator, 0, 0, &mut RayStats::default()).x as f64;
+        sq += (v - 0.5).powi(2);
+        sum += v;
+    }
+    ((sq / seeds as f64).sqrt(), sum / seeds as f64)
+}
+
+#[test]
+fn half_covered_pixel_converges_to_one_half_faster_than_random() {
+    const SEEDS: u64 = 300;
+    for sampler in [SamplerKind::Stratified, SamplerKind::Sobol] {
+        let mut scene = half_covered(sampler);
+        let mut errors = Vec::new();
+        for n in [16u32, 64, 256] {
+            let (rms, mean) = coverage_error(&mut scene, n, SEEDS);
+            // Independent uniform samples: RMS error √(p(1−p)/N) = 0.5/√N.
+            let random = 0.5 / (n as f64).sqrt();
+            assert!((mean - 0.5).abs() < 3.0 * random / (SEEDS as f64).sqrt() + 1e-3);
+            assert!(
+                rms < 0.6 * random,
+                "{sampler:?} N {n}: rms {rms} vs random {random}"
+            );
+            errors.push(rms);
+        }
+        // An edge crosses ~√N strata, each off by at most 1/N: error ∝ N^(−3/4), against
+        // N^(−1/2) for random samples. Over a 16× increase: ≤ 16^(−0.65) ≈ 0.165 (random: 0.25).
+        let ratio = errors[2] / errors[0];
+        assert!(
+            ratio < 0.165,
+            "{sampler:?}: error ratio {ratio} ({errors:?})"
+        );
+    }
+}
+
+/// The default scene, small, with a filter.
+fn filtered_default(kind: FilterKind, samples: u32) -> Scene {
+    let mut d = parse_scene(
+        whitted::scene::default_scene_toml(),
+        std::path::Path::new("default.toml"),
+    )
+    .unwrap();
+    d.render.width = 37;
+    d.render.height = 21;
+    d.render.samples = samples;
+    d.render.filter = Filter::new(kind, kind.default_radius());
+    Scene::build(d).unwrap()
+}
+
+#[test]
+fn filtered_images_do_not_depend_on_tiles_or_threads() {
+    for kind in [FilterKind::Tent, FilterKind::Mitchell, FilterKind::Gaussian] {
+        let scene = filtered_default(kind, 4);
+        let a = render(
+            &scene,
+            &RenderOptions {
+                threads: Some(1),
+                ..Default::default()
+            },
+        );
+        let b = render(
+            &scene,
+            &RenderOptions {
+                threads: Some(3),
+                tile: Some(5),
+                ..Default::default()
+            },
+        );
+        let c = render(
+            &scene,
+            &RenderOptions {
+                threads: Some(2),
+                tile: Some(64),
+                ..Default::default()
+            },
+        );
+        assert_eq!(a.image, b.image, "{kind:?}: tiles of 16 and of 5");
+        assert_eq!(a.image, c.image, "{kind:?}: tiles of 16 and one tile");
+        assert_eq!(a.stats.primary, 37 * 21 * 4);
+        // And it is a filtered image, not the box one.
+        let plain = render(
+            &filtered_default(FilterKind::Box, 4),
+            &RenderOptions::default(),
+        );
+        assert_ne!(a.image, plain.image, "{kind:?}");
+    }
+}
+
+#[test]
+fn a_constant_image_stays_constant_to_the_edges() {
+    for kind in [
+        FilterKind::Box,
+        FilterKind::Tent,
+        FilterKind::Gaussian,
+        FilterKind::Mitchell,
+    ] {
+        let mut d = SceneDesc::default();
+        d.render.width = 23;
+        d.render.height = 19;
+        d.render.samples = 3;
+        d.render.background = Color::new(0.25, 0.5, 1.0);
+        d.render.filter = Filter::new(kind, kind.default_radius() * 1.3);
+        let out = render(&Scene::build(d).unwrap(), &RenderOptions::default());
+        for p in &out.image.pixels {
+            assert!(
+                (*p - Color::new(0.25, 0.5, 1.0)).abs().max_element() < 1e-6,
+                "{kind:?}: {p}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_tent_filter_blends_pixel_centres_by_hand_computed_weights() {
+    // One sample per pixel, at the centre; a tent of radius 2 weighs the neighbours'
+    // centres (1 pixel away) by ½ and those 2 away by 0. The left half of a 4×1 image
+    // sees a glowing wall (1), the right half the background (0).
+    let mut d = SceneDesc::default();
+    d.render.width = 4;
+    d.render.height = 1;
+    d.render.filter = Filter::new(FilterKind::Tent, 2.0);
+    d.camera = camera(Vec3::ZERO, Vec3::Z, 10.0);
+    let m = d.add_material(glowing());
+    // Right-handed with +y up looking along +z: +x is on the left of the image.
+    d.add_object(
+        Cuboid::new(Vec3::new(0.0, -10.0, 5.0), Vec3::new(10.0, 10.0, 6.0)),
+        m,
+    );
+    let out = render(&Scene::build(d).unwrap(), &RenderOptions::default());
+    let v: Vec<f32> = out.image.pixels.iter().map(|p| p.x).collect();
+    // Pixel 0: (1·1 + ½·1)/(1 + ½); 1: (½·1 + 1·1 + ½·0)/2; 2: (½·1 + 0 + ½·0)/2; 3: 0.
+    let expect = [1.0, 0.75, 0.25, 0.0];
+    for (k, (a, b)) in v.iter().zip(expect).enumerate() {
+        assert!((a - b).abs() < 1e-6, "pixel {k}: {a} vs {b}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Adaptive supersampling
+
+#[test]
+fn adaptive_sampling_traces_only_corners_where_nothing_changes() {
+    let mut d = SceneDesc::default();
+    d.render.width = 32;
+    d.render.height = 32;
+    d.render.background = Color::splat(0.5);
+    d.render.adaptive = Some(whitted::render::adaptive::Adaptive {
+        threshold: 0.01,
+        max_depth: 3,
+    });
+    let out = render(&Scene::build(d).unwrap(), &RenderOptions::default());
+    let a = out.adaptive.unwrap();
+    // Four 16×16 tiles, each tracing its 17×17 pixel corners and nothing more.
+    assert_eq!(a.traced, 4 * 17 * 17);
+    assert_eq!(out.stats.primary, a.traced);
+    // Subdividing everything: corners plus 9×9 − 4 fine points per pixel.
+    assert_eq!(a.uniform, 4 * 17 * 17 + 32 * 32 * 77);
+    assert!(out.image.pixels.iter().all(|p| *p == Color::splat(0.5)));
+}
+
+#[test]
+fn adaptive_sampling_antialiases_edges_for_a_fraction_of_the_rays() {
+    let mut d = parse_scene(
+        whitted::scene::default_scene_toml(),
+        std::path::Path::new("default.toml"),
+    )
+    .unwrap();
+    d.render.width = 48;
+    d.render.height = 27;
+    d.render.samples = 64;
+    let reference = render(&Scene::build(d.clone()).unwrap(), &RenderOptions::default());
+    d.render.samples = 1;
+    let one = render(&Scene::build(d.clone()).unwrap(), &RenderOptions::default());
+    d.render.adaptive = Some(whitted::render::adaptive::Adaptive {
+        threshold: 0.05,
+        max_depth: 3,
+    });
+    let adaptive = render(&Scene::build(d).unwrap(), &RenderOptions::default());
+    let err = |img: &Image| {
+        img.pixels
+            .iter()
+            .zip(&reference.image.pixels)
+            .map(|(a, b)| (*a - *b).abs().max_element() as f64)
+            .sum::<f64>()
+            / img.pixels.len() as f64
+    };
+    let (e1, ea) = (err(&one.image), err(&adaptive.image));
+    let counts = adaptive.adaptive.unwrap();
+    assert!(ea < 0.5 * e1, "adaptive error {ea} vs one sample {e1}");
+    assert!(counts.traced * 2 < counts.uniform, "{counts:?}");
+    // Fewer rays than the 64-sample reference too (at this tiny size most pixels hold an
+    // edge: 38782 rays, 30 a pixel).
+    assert!(counts.traced < reference.stats.primary / 2, "{counts:?}");
+}
+
+// ---------------------------------------------------------------------------------------
+// Depth of field
+
+/// Intensity-weighted second moment of an image around its centroid, in pixels².
+fn second_moment(img: &Image) -> f64 {
+    let (mut w, mut cx, mut cy) = (0.0, 0.0, 0.0);
+    for y in 0..img.height {
+        for x in 0..img.width {
+            let v = img.get(x, y).x as f64;
+            w += v;
+            cx += v * (x as f64 + 0.5);
+            cy += v * (y as f64 + 0.5);
+        }
+    }
+    let (cx, cy) = (cx / w, cy / w);
+    let mut m = 0.0;
+    for y in 0..img.height {
+        for x in 0..img.width {
+            let v = img.get(x, y).x as f64;
+            m += v * ((x as f64 + 0.5 - cx).powi(2) + (y as f64 + 0.5 - cy).powi(2));
+        }
+    }
+    m / w
+}
+
+#[test]
+fn thin_lens_blur_radius_matches_the_formula_and_the_focus_plane_is_sharp() {
+    const SIZE: u32 = 64;
+    const FOV: f32 = 30.0;
+    const FOCUS: f32 = 10.0;
+    const APERTURE: f32 = 0.5;
+    let render_at = |z: f32, rho: f32, aperture: f32| {
+        let mut d = SceneDesc::default();
+        d.render.width = SIZE;
+        d.render.height = SIZE;
+        d.render.samples = 64;
+        d.camera = camera(Vec3::ZERO, Vec3::Z, FOV);
+        d.optics = CameraOptics {
+            aperture,
+            focus_distance: Some(FOCUS),
+            ..CameraOptics::default()
+        };
+        let m = d.add_material(glowing());
+        d.add_object(Sphere::new(Vec3::new(0.0, 0.0, z), rho), m);
+        render(&Scene::build(d).unwrap(), &RenderOptions::default()).image
+    };
+    let px_per_tan = (SIZE as f64 / 2.0) / (FOV as f64 / 2.0).to_radians().tan();
+    // The sharp image of a sphere is a disk of radius tan(asin(ρ/z)); its second moment
+    // r²/2, plus 1/6 for the pixel's own area.
+    let sharp = |z: f64, rho: f64| (rho / z).asin().tan() * px_per_tan;
+    for (z, rho) in [(10.0f32, 0.2f32), (5.0, 0.1), (20.0, 0.4)] {
+        let (zf, rf) = (z as f64, rho as f64);
+        let pin = second_moment(&render_at(z, rho, 0.0));
+        let lens = second_moment(&render_at(z, rho, APERTURE));
+        let r_s = sharp(zf, rf);
+        assert!(
+            ((pin - 1.0 / 6.0) / (r_s * r_s / 2.0) - 1.0).abs() < 0.05,
+            "pinhole moment {pin} for r {r_s}"
+        );
+        // The thin lens spreads a point at depth z over a disk of radius
+        // A·|z − F|/(z·F) (tan units); moments of convolved disks add.
+        let b = APERTURE as f64 * (zf - FOCUS as f64).abs() / (zf * FOCUS as f64) * px_per_tan;
+        let measured_b = (2.0 * (lens - pin)).max(0.0).sqrt();
+        if b == 0.0 {
+            assert!(
+                measured_b < 0.3,
+                "in focus at z = {z}: blur {measured_b} px"
+            );
+        } else {
+            assert!(
+                (measured_b / b - 1.0).abs() < 0.06,
+                "z = {z}: blur radius {measured_b} px, thin-lens formula {b} px"
+            );
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Motion blur
+
+#[test]
+fn moving_sphere_streak_length_is_velocity_times_shutter() {
+    const W: u32 = 256;
+    const D: f32 = 20.0;
+    const RHO: f32 = 0.5;
+    for (speed, shutter) in [
+        (4.0f32, [0.0f32, 0.5f32]),
+        (1.0, [1.0, 4.0]),
+        (0.0, [0.0, 1.0]),
+    ] {
+        let length = speed * (shutter[1] - shutter[0]);
+        let mut d = SceneDesc::default();
+        d.render.width = W;
+        d.render.height = 1;
+        d.render.samples = 64;
+        // A one-pixel-high strip through the sphere's centre, 6 world units wide at D.
+        let tan_h = 3.0 / D / W as f32;
+        d.camera = camera(
+            Vec3::new(0.0, 0.0, -D),
+            Vec3::ZERO,
+            2.0 * tan_h.atan().to_degrees(),
+        );
+        d.optics = CameraOptics {
+            shutter,
+            ..CameraOptics::default()
+        };
+        let m = d.add_material(glowing());
+        // Centred on the origin halfway through the shutter.
+        let mid = 0.5 * (shutter[0] + shutter[1]);
+        let start = Vec3::new(-speed * mid, 0.0, 0.0);
+        d.moving.push(MovingObjectDesc {
+            object: ObjectDesc {
+                name: None,
+                shape: Sphere::new(start, RHO).into(),
+                transform: None,
+                material: m,
+            },
+            motion: Motion::Velocity(Vec3::new(speed, 0.0, 0.0)),
+        });
+        let img = render(&Scene::build(d).unwrap(), &RenderOptions::default()).image;
+        // The profile along the strip (tan units) is the sphere's chord [−r, r] swept over
+        // the motion [0, L/D]: variances of the two uniform widths add.
+        let (mut w, mut mean, mut sq) = (0.0f64, 0.0, 0.0);
+        for x in 0..W {
+            let u = (2.0 * (x as f64 + 0.5) / W as f64 - 1.0) * tan_h as f64 * W as f64;
+            let v = img.get(x, 0).x as f64;
+            w += v;
+            mean += v * u;
+            sq += v * u * u;
+        }
+        let var = sq / w - (mean / w).powi(2);
+        let r = RHO as f64 / ((D * D - RHO * RHO) as f64).sqrt();
+        let measured = D as f64 * (12.0 * var - 4.0 * r * r).max(0.0).sqrt();
+        assert!(
+            (measured - length as f64).abs() < 0.03 * length as f64 + 0.05,
+            "speed {speed}, shutter {shutter:?}: streak {measured}, expected {length}"
+        );
+        // Every part of the streak is covered for the same total time: brightness integral
+        // = the chord, whatever the speed.
+        let chord_px = r / tan_h as f64; // pixels are 2·tan_h wide
+        assert!((w / chord_px - 1.0).abs() < 0.03, "{w} vs {chord_px}");
+    }
+}
+
+#[test]
+fn moving_objects_are_hit_where_their_time_puts_them() {
+    // A ray at time t hits the sphere moved by v·t; bounds over the shutter do not clip it.
+    let mut d = SceneDesc::default();
+    let m = d.add_material(Material::default());
+    d.optics.shutter = [0.0, 2.0];
+    d.moving.push(MovingObjectDesc {
+        object: ObjectDesc {
+            name: None,
+            shape: Sphere::new(Vec3::ZERO, 1.0).into(),
+            transform: None,
+            material: m,
+        },
+        motion: Motion::Velocity(Vec3::new(3.0, 0.0, 0.0)),
+    });
+    let scene = Scene::build(d).unwrap();
+    let mut stats = Default::default();
+    for (time, x, hit) in [
+        (0.0, 0.0, true),
+        (1.0, 3.0, true),
+        (2.0, 6.0, true),
+        (2.0, 0.0, false),
+    ] {
+        let ray = Ray {
+            origin: Vec3::new(x, 0.0, -5.0),
+            dir: Vec3::Z,
+            time,
+        };
+        let h = scene.intersect(&ray, f32::INFINITY, &mut stats);
+        assert_eq!(h.is_some(), hit, "time {time}, x {x}");
+        if let Some(h) = h {
+            assert!((h.t - 4.0).abs() < 1e-5);
+            assert!((h.normal - Vec3::NEG_Z).length() < 1e-5);
+            assert!(scene.occluded(&ray, 10.0, &mut stats));
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Area lights
+
+#[test]
+fn area_light_penumbra_width_matches_the_geometry() {
+    // A 2-wide square light 4 above a floor; an opaque half-plane (x < 0) at height 1.
+    // Its edge casts a penumbra from x = −W·h/(2(H − h)) to +W·h/(2(H − h)) = ±1/3, where
+    // the visible part of the light grows linearly: (1 + 3x)/2.
+    let build = |occluder: bool| {
+        let mut d = SceneDesc::default();
+        let floor = d.add_material(Material {
+            ambient: 0.0,
+            diffuse: 1.0,
+            specular: 0.0,
+            ..Material::default()
+        });
+        d.add_object(Plane::new(Vec3::ZERO, Vec3::Y), floor);
+        if occluder {
+            let black = d.add_material(Material::colored(Color::ZERO));
+            d.add_object(
+                Cuboid::new(Vec3::new(-20.0, 1.0, -20.0), Vec3::new(0.0, 1.001, 20.0)),
+                black,
+            );
+        }
+        d.extended_lights.push(ExtendedLight::Area(AreaLight {
+            shape: AreaShape::Rectangle {
+                center: Vec3::new(0.0, 4.0, 0.0),
+                u: Vec3::new(2.0, 0.0, 0.0),
+                v: Vec3::new(0.0, 0.0, 2.0),
+            },
+            color: Color::ONE,
+            samples: 256,
+            falloff: Falloff::None,
+        }));
+        Scene::build(d).unwrap()
+    };
+    let (lit, shadowed) = (build(false), build(true));
+    let at = |scene: &Scene, x: f32| {
+        let ray = Ray::new(Vec3::new(x, 0.5, 0.013), Vec3::NEG_Y);
+        Whitted::new(scene)
+            .trace(&ray, 0, &MediumStack::default(), &mut RayStats::default())
+            .x
+    };
+    let ratio = |x: f32| at(&shadowed, x) / at(&lit, x);
+    let mut first_lit = None;
+    let mut last_partial = None;
+    for k in -100..=100 {
+        let x = k as f32 * 0.005;
+        let r = ratio(x);
+        if r > 0.0 && first_lit.is_none() {
+            first_lit = Some(x);
+        }
+        if r < 1.0 - 1e-6 {
+            last_partial = Some(x);
+        }
+        if (-0.30..=0.30).contains(&x) {
+            // The linear ramp, up to the spread of N·L over the light (< 3 %).
+            let expect = (1.0 + 3.0 * x) / 2.0;
+            assert!((r - expect).abs() < 0.04, "x {x}: {r} vs {expect}");
+        }
+    }
+    let (a, b) = (first_lit.unwrap(), last_partial.unwrap());
+    assert!((a + 1.0 / 3.0).abs() < 0.02, "penumbra starts at {a}");
+    assert!((b - 1.0 / 3.0).abs() < 0.02, "penumbra ends at {b}");
+    assert_eq!(ratio(-0.5), 0.0);
+    assert_eq!(ratio(0.5), 1.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// Fresnel and Beer–Lambert
+
+/// One pixel looking along +z at `material` on the plane z = 5 tilted by `tilt` degrees
+/// about y, the background white: the pixel is what the surface reflects of the white.
+fn reflectance_of(material: Material, tilt: f32) -> f32 {
+    let mut d = SceneDesc::default();
+    d.render.width = 1;
+    d.render.height = 1;
+    d.render.background = Color::ONE;
+    d.camera = camera(Vec3::ZERO, Vec3::Z, 1.0);
+    let m = d.add_material(material);
+    let t = tilt.to_radians();
+    d.add_object(
+        Plane::new(Vec3::new(0.0, 0.0, 5.0), Vec3::new(t.sin(), 0.0, -t.cos())),
+        m,
+    );
+    render(&Scene::build(d).unwrap(), &RenderOptions::default())
+        .image
+        .pixels[0]
+        .x
+}
+
+#[test]
+fn fresnel_reflectance_at_normal_incidence_and_at_brewster_s_angle() {
+    let dielectric = |mode| Material {
+        ambient: 0.0,
+        diffuse: 0.0,
+        specular: 0.0,
+        ior: 1.5,
+        fresnel: mode,
+        ..Material::default()
+    };
+    // Normal incidence: ((n₁ − n₂)/(n₁ + n₂))² = 0.04.
+    for mode in [FresnelMode::Exact, FresnelMode::Schlick] {
+        assert!(
+            (reflectance_of(dielectric(mode), 0.0) - 0.04).abs() < 1e-5,
+            "{mode:?}"
+        );
+    }
+    // Brewster: R_p = 0, so F = R_s/2 with R_s = ((cos θ − n cos θ_t)/(cos θ + n cos θ_t))².
+    let theta = 1.5f64.atan();
+    let cos_t = (1.0 - (theta.sin() / 1.5).powi(2)).sqrt();
+    let rs = ((theta.cos() - 1.5 * cos_t) / (theta.cos() + 1.5 * cos_t)).powi(2);
+    let got = reflectance_of(dielectric(FresnelMode::Exact), theta.to_degrees() as f32);
+    assert!(
+        (got as f64 - rs / 2.0).abs() < 1e-4,
+        "{got} vs {}",
+        rs / 2.0
+    );
+    // Without `fresnel` the lecture's constant weight stays.
+    let constant = Material {
+        reflection: 0.3,
+        ..dielectric(FresnelMode::Off)
+    };
+    assert!((reflectance_of(constant, 40.0) - 0.3).abs() < 1e-6);
+}
+
+#[test]
+fn beer_lambert_transmittance_through_an_absorbing_slab() {
+    // Invisible glass (ior 1, k_t = 1) that leaves [0.5, 0.25, 1] after 1 unit: through 2
+    // units exp(−σ·2) = [0.25, 0.0625, 1].
+    let slab = |d: &mut SceneDesc| {
+        let glass = d.add_material(Material {
+            ambient: 0.0,
+            diffuse: 0.0,
+            specular: 0.0,
+            transmission: 1.0,
+            ior: 1.0,
+            absorption: Material::absorption_from(Color::new(0.5, 0.25, 1.0), 1.0),
+            ..Material::default()
+        });
+        d.add_object(
+            Cuboid::new(Vec3::new(-5.0, -5.0, 4.0), Vec3::new(5.0, 5.0, 6.0)),
+            glass,
+        );
+    };
+    let mut d = SceneDesc::default();
+    d.render.width = 1;
+    d.render.height = 1;
+    d.render.background = Color::ONE;
+    d.camera = camera(Vec3::ZERO, Vec3::Z, 1.0);
+    slab(&mut d);
+    let p = render(&Scene::build(d).unwrap(), &RenderOptions::default())
+        .image
+        .pixels[0];
+    // (Up to the ULP-sized offsets of the spawned rays: 1e-4.)
+    assert!(
+        (p - Color::new(0.25, 0.0625, 1.0)).abs().max_element() < 1e-4,
+        "{p}"
+    );
+
+    // Coloured shadows: a floor under the slab, lit from straight above. Opaque shadows
+    // (the default) leave it black; transparent ones let exp(−σ·2) through.
+    let floor_under = |transparent: bool| {
+        let mut d = SceneDesc::default();
+        d.render.transparent_shadows = transparent;
+        let floor = d.add_material(Material {
+            ambient: 0.0,
+            diffuse: 1.0,
+            specular: 0.0,
+            ..Material::default()
+        });
+        d.add_object(Plane::new(Vec3::new(0.0, 0.0, 10.0), Vec3::NEG_Z), floor);
+        slab(&mut d);
+        d.lights
+            .push(Light::point(Vec3::new(0.0, 0.0, 1.0), Color::ONE));
+        let scene = Scene::build(d).unwrap();
+        let ray = Ray::new(Vec3::new(0.0, 0.0, 9.0), Vec3::Z);
+        Whitted::new(&scene).trace(&ray, 0, &MediumStack::default(), &mut RayStats::default())
+    };
+    assert_eq!(floor_under(false), Color::ZERO);
+    let c = floor_under(true);
+    assert!(
+        (c - Color::new(0.25, 0.0625, 1.0)).abs().max_element() < 1e-4,
+        "{c}"
+    );
+}
