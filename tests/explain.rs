@@ -369,6 +369,8 @@ fn assert_recomposes(n: &RayNode, what: &str) {
             .children
             .iter()
             .fold(n.phong(), |c, child| c + child.contribution());
+        // Inside an absorbing object the whole radiance is attenuated on the way.
+        let sum = n.absorbed.map_or(sum, |t| sum * t);
         assert_eq!(
             bits(sum),
             bits(n.total),
@@ -386,6 +388,11 @@ fn tree_totals_equal_rendered_pixels_in_every_example_scene() {
     let mut pixels = 0;
     for path in scene_files() {
         let scene = small(&path, 40, 24, 1);
+        // A pixel made of several rays by design (a filter wider than the pixel, adaptive
+        // corners) is not one ray tree; those scenes are checked in tests/distribution.rs.
+        if !scene.settings.filter.is_pixel_box() || scene.settings.adaptive.is_some() {
+            continue;
+        }
         let image = render(&scene, &RenderOptions::default()).image;
         let integrator = Whitted::new(&scene);
         for y in 0..24 {

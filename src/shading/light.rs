@@ -221,7 +221,9 @@ impl ExtendedLight {
             }
             ExtendedLight::Directional(d) => Some(LightSample {
                 dir: -d.direction,
-                distance: f32::INFINITY,
+                // The largest finite extent: unbounded for any scene, and still a number
+                // in `whitted explain --json`.
+                distance: f32::MAX,
                 intensity: d.color,
             }),
             ExtendedLight::Area(l) => {
@@ -310,7 +312,7 @@ mod tests {
         let s = d.sample(Vec3::new(5.0, -3.0, 2.0), 0, (0.1, 0.9)).unwrap();
         assert_eq!(
             (s.dir, s.distance, s.intensity),
-            (Vec3::Y, f32::INFINITY, Color::splat(0.5))
+            (Vec3::Y, f32::MAX, Color::splat(0.5))
         );
     }
 
