@@ -1,6 +1,6 @@
 //! The fast frame path (`whitted::render::fast`) against the scalar reference (`render` at
 //! one sample per pixel): the same image within float rounding, the same ray counts, on
-//! every example scene, on both the AVX2 and the portable lanes, through brute force and
+//! every example scene, on the AVX-512, AVX2 and portable lanes, through brute force and
 //! through the accelerator.
 
 use std::path::Path;
@@ -8,6 +8,9 @@ use std::sync::Arc;
 use whitted::prelude::*;
 use whitted::render::fast::{CameraFrame, FastRenderer, Frame, LaneKind, View};
 use whitted::render::{RayStats, render};
+
+/// Every lane kind; one this CPU lacks runs as the widest narrower kind it has.
+const ALL_LANES: [LaneKind; 3] = [LaneKind::Avx512, LaneKind::Avx2, LaneKind::Portable];
 
 /// Largest difference per channel still counted as float rounding.
 const TOLERANCE: f32 = 1e-3;
@@ -73,7 +76,7 @@ fn check(name: &str, desc: &SceneDesc, width: u32, height: u32, lanes: LaneKind)
 }
 
 #[test]
-fn example_scenes_match_the_reference_on_both_lane_kinds() {
+fn example_scenes_match_the_reference_on_every_lane_kind() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .expect("scenes/ exists")
@@ -85,7 +88,7 @@ fn example_scenes_match_the_reference_on_both_lane_kinds() {
     assert!(names.iter().any(|n| n == "lecture.toml"));
     for name in &names {
         let desc = load(name);
-        for lanes in [LaneKind::Avx2, LaneKind::Portable] {
+        for lanes in ALL_LANES {
             check(name, &desc, 96, 54, lanes);
         }
     }
@@ -236,11 +239,36 @@ fn culling_by_cones_changes_nothing_at_awkward_eyes_and_lights() {
     }
     let (_, scene) = scene_at(&desc, 8, 8);
     assert!(FastRenderer::new(scene).brute_force());
-    for lanes in [LaneKind::Avx2, LaneKind::Portable] {
+    for lanes in ALL_LANES {
         check("awkward culling", &desc, 128, 72, lanes);
     }
     // The eye inside a sphere's bounding ball and inside glass: every cone gives up there.
     desc.camera.position = Vec3::new(-0.6, 0.75, -1.0);
     desc.camera.look_at = Vec3::new(1.2, 1.0, 1.5);
     check("eye inside the glass", &desc, 96, 54, LaneKind::Avx2);
+}
+
+/// The lane kinds do the same IEEE operations in the same order: their frames agree bit
+/// for bit, not just within rounding (each kind this CPU lacks runs as a narrower one).
+#[test]
+fn every_lane_kind_gives_the_same_bits() {
+    let (desc, scene) = scene_at(&load("lecture.toml"), 160, 90);
+    let frame = |lanes| {
+        let fast = FastRenderer::new(scene.clone()).with_lanes(lanes);
+        let mut image = Image::new(1, 1);
+        let stats = fast
+            .render(&Frame::new(desc.camera.clone(), 160, 90), &mut image)
+            .unwrap();
+        (image.pixels, rays_only(stats.rays))
+    };
+    let portable = frame(LaneKind::Portable);
+    for lanes in [LaneKind::Avx512, LaneKind::Avx2] {
+        let (pixels, rays) = frame(lanes);
+        assert_eq!(rays, portable.1, "{lanes:?}: ray counts");
+        let same = pixels
+            .iter()
+            .zip(&portable.0)
+            .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits));
+        assert!(same, "{lanes:?} differs from the portable lanes");
+    }
 }

@@ -41,7 +41,8 @@ pub struct FramesArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub threads: Option<u32>,
-    /// SIMD lanes: the best this CPU has, or the portable fallback.
+    /// SIMD lanes: the best this CPU has, a given kind (or the best narrower one this CPU
+    /// has), or the portable fallback.
     #[arg(long, value_enum, default_value_t = Lanes::Best)]
     pub lanes: Lanes,
     /// Also time the scalar reference (`whitted render`'s path) on the first frame.
@@ -52,6 +53,8 @@ pub struct FramesArgs {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Lanes {
     Best,
+    Avx512,
+    Avx2,
     Portable,
 }
 
@@ -99,6 +102,8 @@ fn run_frames(args: FramesArgs) -> Result<u8, Failure> {
     let scene = Arc::new(scene);
     let lanes = match args.lanes {
         Lanes::Best => LaneKind::best(),
+        Lanes::Avx512 => LaneKind::Avx512,
+        Lanes::Avx2 => LaneKind::Avx2,
         Lanes::Portable => LaneKind::Portable,
     };
     let threads = args.threads.map(|t| t as usize);

@@ -1,4 +1,5 @@
-//! Stage 7 (fast path) — the AVX2 lanes: one `__m256` per [`Lanes`] value.
+//! Stage 7 (fast path) — the AVX2 lanes: a pair of `__m256` per [`Lanes`] value (sixteen
+//! lanes, the packet width of every kind; see [`super::lanes`]).
 //!
 //! Only reached through [`render_strip_avx2`], which is compiled with AVX2 and FMA enabled
 //! and called only after `is_x86_feature_detected!` said both are there; every method is
@@ -12,23 +13,32 @@ use super::lanes::{Lanes, Mask, N};
 use std::arch::x86_64::*;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
+/// Lanes 0–7 in `.0`, 8–15 in `.1`.
 #[derive(Clone, Copy)]
-pub struct Avx2(__m256);
+pub struct Avx2(__m256, __m256);
 
 #[derive(Clone, Copy)]
-pub struct Avx2Mask(__m256);
+pub struct Avx2Mask(__m256, __m256);
 
 // SAFETY (for every `unsafe` block in this file): these values exist only inside functions
 // running after AVX2 was detected at run time (see `render_strip_avx2`), so the AVX/AVX2
 // intrinsics are supported by the CPU; none of them touches memory except the unaligned
-// loads and stores of `[f32; 8]` arrays, which are valid for 32 bytes.
+// loads and stores of `[f32; 16]` arrays, which are valid for 64 bytes.
+
+/// Applies a two-operand intrinsic to both halves.
+macro_rules! both {
+    ($ty:ident, $intr:expr, $a:expr, $b:expr) => {{
+        let (a, b) = ($a, $b);
+        // SAFETY: AVX2 detected before any Avx2 value exists (file comment).
+        unsafe { $ty(($intr)(a.0, b.0), ($intr)(a.1, b.1)) }
+    }};
+}
 
 impl BitAnd for Avx2Mask {
     type Output = Self;
     #[inline(always)]
     fn bitand(self, o: Self) -> Self {
-        // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2Mask(unsafe { _mm256_and_ps(self.0, o.0) })
+        both!(Avx2Mask, _mm256_and_ps, self, o)
     }
 }
 
@@ -36,8 +46,7 @@ impl BitOr for Avx2Mask {
     type Output = Self;
     #[inline(always)]
     fn bitor(self, o: Self) -> Self {
-        // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2Mask(unsafe { _mm256_or_ps(self.0, o.0) })
+        both!(Avx2Mask, _mm256_or_ps, self, o)
     }
 }
 
@@ -46,7 +55,8 @@ impl Not for Avx2Mask {
     #[inline(always)]
     fn not(self) -> Self {
         // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2Mask(unsafe { _mm256_xor_ps(self.0, _mm256_castsi256_ps(_mm256_set1_epi32(-1))) })
+        let ones = unsafe { _mm256_castsi256_ps(_mm256_set1_epi32(-1)) };
+        both!(Avx2Mask, _mm256_xor_ps, self, Avx2Mask(ones, ones))
     }
 }
 
@@ -54,21 +64,27 @@ impl Mask for Avx2Mask {
     #[inline(always)]
     fn bits(self) -> u32 {
         // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        unsafe { _mm256_movemask_ps(self.0) as u32 }
+        unsafe { _mm256_movemask_ps(self.0) as u32 | (_mm256_movemask_ps(self.1) as u32) << 8 }
     }
     #[inline(always)]
     fn from_bits(bits: u32) -> Self {
         // SAFETY: AVX2 detected before any Avx2 value exists (file comment).
-        unsafe {
-            let lane_bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-            let b = _mm256_and_si256(_mm256_set1_epi32(bits as i32), lane_bit);
-            Avx2Mask(_mm256_castsi256_ps(_mm256_cmpeq_epi32(b, lane_bit)))
+        #[inline(always)]
+        unsafe fn half(b: u32) -> __m256 {
+            // SAFETY: AVX2 detected before any Avx2 value exists (file comment).
+            unsafe {
+                let lane_bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+                let b = _mm256_and_si256(_mm256_set1_epi32(b as i32), lane_bit);
+                _mm256_castsi256_ps(_mm256_cmpeq_epi32(b, lane_bit))
+            }
         }
+        // SAFETY: AVX2 detected before any Avx2 value exists (file comment).
+        unsafe { Avx2Mask(half(bits & 0xff), half(bits >> 8 & 0xff)) }
     }
     #[inline(always)]
     fn and_not(self, other: Self) -> Self {
-        // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2Mask(unsafe { _mm256_andnot_ps(other.0, self.0) })
+        // `andnot(a, b)` is `!a & b`.
+        both!(Avx2Mask, _mm256_andnot_ps, other, self)
     }
 }
 
@@ -78,8 +94,7 @@ macro_rules! avx_op {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                // SAFETY: AVX detected before any Avx2 value exists (file comment).
-                Avx2(unsafe { $intr(self.0, o.0) })
+                both!(Avx2, $intr, self, o)
             }
         }
     };
@@ -93,8 +108,7 @@ impl Neg for Avx2 {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2(unsafe { _mm256_xor_ps(self.0, _mm256_set1_ps(-0.0)) })
+        both!(Avx2, _mm256_xor_ps, self, Avx2::splat(-0.0))
     }
 }
 
@@ -102,10 +116,16 @@ macro_rules! avx_cmp {
     ($f:ident, $pred:ident) => {
         #[inline(always)]
         fn $f(self, o: Self) -> Avx2Mask {
-            // SAFETY: AVX detected before any Avx2 value exists (file comment).
-            Avx2Mask(unsafe { _mm256_cmp_ps::<$pred>(self.0, o.0) })
+            both!(Avx2Mask, _mm256_cmp_ps::<$pred>, self, o)
         }
     };
+}
+
+/// `_mm256_andnot_ps` with the operands the other way round: `a & !b`.
+#[inline(always)]
+unsafe fn and_not_ps(a: __m256, b: __m256) -> __m256 {
+    // SAFETY: AVX detected before any Avx2 value exists (file comment).
+    unsafe { _mm256_andnot_ps(b, a) }
 }
 
 impl Lanes for Avx2 {
@@ -113,56 +133,58 @@ impl Lanes for Avx2 {
     #[inline(always)]
     fn splat(v: f32) -> Self {
         // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2(unsafe { _mm256_set1_ps(v) })
+        let h = unsafe { _mm256_set1_ps(v) };
+        Avx2(h, h)
     }
     #[inline(always)]
     fn from_array(a: [f32; N]) -> Self {
-        // SAFETY: AVX detected (file comment); `a` is 32 readable bytes.
-        Avx2(unsafe { _mm256_loadu_ps(a.as_ptr()) })
+        // SAFETY: AVX detected (file comment); `a` is 64 readable bytes.
+        unsafe {
+            Avx2(
+                _mm256_loadu_ps(a.as_ptr()),
+                _mm256_loadu_ps(a.as_ptr().add(8)),
+            )
+        }
     }
     #[inline(always)]
     fn to_array(self) -> [f32; N] {
         let mut a = [0.0; N];
-        // SAFETY: AVX detected (file comment); `a` is 32 writable bytes.
-        unsafe { _mm256_storeu_ps(a.as_mut_ptr(), self.0) };
+        // SAFETY: AVX detected (file comment); `a` is 64 writable bytes.
+        unsafe {
+            _mm256_storeu_ps(a.as_mut_ptr(), self.0);
+            _mm256_storeu_ps(a.as_mut_ptr().add(8), self.1);
+        }
         a
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
         // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2(unsafe { _mm256_sqrt_ps(self.0) })
+        unsafe { Avx2(_mm256_sqrt_ps(self.0), _mm256_sqrt_ps(self.1)) }
     }
     #[inline(always)]
     fn floor(self) -> Self {
         // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2(unsafe { _mm256_floor_ps(self.0) })
+        unsafe { Avx2(_mm256_floor_ps(self.0), _mm256_floor_ps(self.1)) }
     }
     #[inline(always)]
     fn abs(self) -> Self {
-        // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2(unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), self.0) })
+        both!(Avx2, and_not_ps, self, Avx2::splat(-0.0))
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
         // `minps` returns the second operand unless the first is smaller: glam's min.
-        // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2(unsafe { _mm256_min_ps(self.0, o.0) })
+        both!(Avx2, _mm256_min_ps, self, o)
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2(unsafe { _mm256_max_ps(self.0, o.0) })
+        both!(Avx2, _mm256_max_ps, self, o)
     }
     #[inline(always)]
     fn copysign(self, sign: Self) -> Self {
-        // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        unsafe {
-            let s = _mm256_set1_ps(-0.0);
-            Avx2(_mm256_or_ps(
-                _mm256_andnot_ps(s, self.0),
-                _mm256_and_ps(s, sign.0),
-            ))
-        }
+        let s = Avx2::splat(-0.0);
+        let magnitude = both!(Avx2, and_not_ps, self, s);
+        let sign = both!(Avx2, _mm256_and_ps, sign, s);
+        both!(Avx2, _mm256_or_ps, magnitude, sign)
     }
     avx_cmp!(lt, _CMP_LT_OQ);
     avx_cmp!(le, _CMP_LE_OQ);
@@ -172,24 +194,29 @@ impl Lanes for Avx2 {
     #[inline(always)]
     fn select(m: Avx2Mask, a: Self, b: Self) -> Self {
         // SAFETY: AVX detected before any Avx2 value exists (file comment).
-        Avx2(unsafe { _mm256_blendv_ps(b.0, a.0, m.0) })
+        unsafe {
+            Avx2(
+                _mm256_blendv_ps(b.0, a.0, m.0),
+                _mm256_blendv_ps(b.1, a.1, m.1),
+            )
+        }
     }
     #[inline(always)]
     fn step_ulps(self, n: Self) -> Self {
-        // SAFETY: AVX2 detected before any Avx2 value exists (file comment).
-        unsafe {
-            // `(256 · n) as i32`: |n| ≤ 1, so truncation never saturates.
-            let o = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_set1_ps(256.0), n.0));
-            let bits = _mm256_castps_si256(self.0);
-            let up = _mm256_add_epi32(bits, o);
-            let down = _mm256_sub_epi32(bits, o);
-            let negative = _mm256_cmp_ps::<_CMP_LT_OQ>(self.0, _mm256_setzero_ps());
-            Avx2(_mm256_blendv_ps(
-                _mm256_castsi256_ps(up),
-                _mm256_castsi256_ps(down),
-                negative,
-            ))
+        #[inline(always)]
+        unsafe fn half(c: __m256, n: __m256) -> __m256 {
+            // SAFETY: AVX2 detected before any Avx2 value exists (file comment).
+            unsafe {
+                // `(256 · n) as i32`: |n| ≤ 1, so truncation never saturates.
+                let o = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_set1_ps(256.0), n));
+                let bits = _mm256_castps_si256(c);
+                let up = _mm256_add_epi32(bits, o);
+                let down = _mm256_sub_epi32(bits, o);
+                let negative = _mm256_cmp_ps::<_CMP_LT_OQ>(c, _mm256_setzero_ps());
+                _mm256_blendv_ps(_mm256_castsi256_ps(up), _mm256_castsi256_ps(down), negative)
+            }
         }
+        both!(Avx2, half, self, n)
     }
 }
 
@@ -225,11 +252,13 @@ mod tests {
         }
         #[target_feature(enable = "avx2,fma")]
         fn check() {
-            let a = [0.5, -1.25, 3.0, f32::INFINITY, -0.0, 1e-30, 7.5, -2.5];
-            let b = [2.0, -1.25, -3.5, 1.0, 0.0, 4.0, -7.5, 0.25];
+            let a = super::super::lanes::tests::SAMPLE_A;
+            let b = super::super::lanes::tests::SAMPLE_B;
             let (pa, pb) = (Portable(a), Portable(b));
             let (xa, xb) = (Avx2::from_array(a), Avx2::from_array(b));
-            let bits = |v: [f32; 8]| v.map(f32::to_bits);
+            // Bits, but any NaN as one: the payload of `0 / 0` is the CPU's (or the constant
+            // folder's) choice, not arithmetic.
+            let bits = |v: [f32; N]| v.map(|x| if x.is_nan() { u32::MAX } else { x.to_bits() });
             let same = |p: Portable, x: Avx2| assert_eq!(bits(p.0), bits(x.to_array()));
             same(pa + pb, xa + xb);
             same(pa - pb, xa - xb);
@@ -254,12 +283,16 @@ mod tests {
             assert_eq!(pa.gt(pb).bits(), xa.gt(xb).bits());
             assert_eq!(pa.ge(pb).bits(), xa.ge(xb).bits());
             assert_eq!(pa.ne(pb).bits(), xa.ne(xb).bits());
-            let m = Avx2Mask::from_bits(0b1010_0110);
-            assert_eq!(m.bits(), 0b1010_0110);
-            assert_eq!((!m).bits(), 0b0101_1001);
+            let m = Avx2Mask::from_bits(0b1100_0011_1010_0110);
+            assert_eq!(m.bits(), 0b1100_0011_1010_0110);
+            assert_eq!((!m).bits(), 0b0011_1100_0101_1001);
+            assert_eq!(
+                m.and_not(Avx2Mask::from_bits(0x0f0f)).bits(),
+                0b1100_0000_1010_0000
+            );
             same(
                 Portable::select(
-                    crate::render::fast::lanes::PortableMask(0b1010_0110),
+                    crate::render::fast::lanes::PortableMask(0b1100_0011_1010_0110),
                     pa,
                     pb,
                 ),

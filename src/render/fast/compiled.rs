@@ -1,7 +1,7 @@
 //! Stage 4 → 7 (fast path) — the scene's primitives laid out for the SIMD kernels.
 //!
 //! A small scene (at most [`BRUTE_FORCE_MAX`] primitives) is traced by testing every
-//! primitive against eight rays at once: with a handful of objects that beats any tree,
+//! primitive against sixteen rays at once: with a handful of objects that beats any tree,
 //! and it needs no ray coherence, so reflected and refracted rays run as fast as primary
 //! ones. Spheres, planes, boxes (placed by any transform) and cylinders have SIMD
 //! kernels; any other primitive is tested lane by lane with its own scalar code. Larger

@@ -1,6 +1,6 @@
-//! Stage 2–6 (fast path) — the Whitted recursion as a wavefront over eight-lane chunks.
+//! Stage 2–6 (fast path) — the Whitted recursion as a wavefront over sixteen-lane chunks.
 //!
-//! A strip of tiles is rendered tile by tile. Each tile's primary rays are made eight at a
+//! A strip of tiles is rendered tile by tile. Each tile's primary rays are made sixteen at a
 //! time and traced at once; every chunk is intersected, shaded, and its shadow rays traced,
 //! in [`Lanes`]; reflected and refracted rays are appended to the next depth's batch (SoA,
 //! reused across tiles and frames: no allocation per ray) with their weight `Π k` and
@@ -84,7 +84,7 @@ impl RayBatch {
         self.media.push(media);
     }
 
-    /// Chunk `c` (lanes `8c..8c+8`), with lanes past the end repeating the first ray.
+    /// Chunk `c` (lanes `16c..16c+16`), with lanes past the end repeating the first ray.
     #[inline(always)]
     fn chunk<L: Lanes>(&self, c: usize) -> Chunk<L> {
         let start = c * N;
@@ -179,7 +179,7 @@ fn ray_of<L: Lanes>(o: &V3<L>, d: &V3<L>, i: usize) -> Ray {
     Ray::new(o.lane(i), d.lane(i))
 }
 
-// ---- shape kernels: `geometry/*.rs` `intersect` and `surface`, eight rays at a time ----
+// ---- shape kernels: `geometry/*.rs` `intersect` and `surface`, sixteen rays at a time ----
 
 /// `Sphere::intersect`: the nearest root in `(0, t_max)`, or infinity.
 #[inline(always)]
@@ -1023,7 +1023,7 @@ pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Col
         ws.media.clear();
         ws.media.push(MediumStack::default());
         ws.next.clear();
-        // Depth 0: primary rays, made and traced eight at a time.
+        // Depth 0: primary rays, made and traced sixteen at a time.
         for y in job.y0..job.y1 {
             let row = (y - job.y0) * job.width;
             // `Camera::ray`: v = 1 − 2(j + sy)/H.

@@ -1,9 +1,11 @@
-//! Stage 7 (fast path) — eight f32 lanes, the unit the fast frame path computes in.
+//! Stage 7 (fast path) — sixteen f32 lanes, the unit the fast frame path computes in.
 //!
 //! The kernels in [`super::kernels`] are written once, generic over [`Lanes`], and
-//! monomorphised twice: for [`Portable`] (plain arrays, which the compiler turns into
-//! SSE2 or NEON) and, where the CPU has it, for the AVX2 type in [`super::avx2`], called
-//! through a `#[target_feature]` entry point after runtime detection.
+//! monomorphised three times: for [`Portable`] (plain arrays, which the compiler turns into
+//! SSE2 or NEON), and, where the CPU has them, for one AVX-512 register
+//! ([`super::avx512`]) or a pair of AVX2 registers ([`super::avx2`]), each called through
+//! a `#[target_feature]` entry point after runtime detection. Sixteen lanes everywhere keep
+//! one packet shape (and one set of kernels) for every kind.
 //!
 //! Every operation is the IEEE operation the scalar reference performs (no fused
 //! multiply-add, no approximate reciprocals), so a kernel that repeats the scalar code's
@@ -13,7 +15,7 @@
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 /// Lanes per vector.
-pub const N: usize = 8;
+pub const N: usize = 16;
 
 /// A lane mask: one bit per lane in [`Mask::bits`].
 pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
@@ -34,7 +36,7 @@ pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output
     }
 }
 
-/// Eight f32 lanes with the scalar reference's arithmetic.
+/// Sixteen f32 lanes with the scalar reference's arithmetic.
 pub trait Lanes:
     Copy
     + Add<Output = Self>
@@ -85,7 +87,7 @@ pub struct Portable(pub [f32; N]);
 
 /// A portable mask: bit `i` is lane `i`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct PortableMask(pub u8);
+pub struct PortableMask(pub u16);
 
 impl BitAnd for PortableMask {
     type Output = Self;
@@ -118,7 +120,7 @@ impl Mask for PortableMask {
     }
     #[inline(always)]
     fn from_bits(bits: u32) -> Self {
-        PortableMask(bits as u8)
+        PortableMask(bits as u16)
     }
 }
 
@@ -134,9 +136,9 @@ fn zip(a: Portable, b: Portable, f: impl Fn(f32, f32) -> f32) -> Portable {
 
 #[inline(always)]
 fn test(a: Portable, b: Portable, f: impl Fn(f32, f32) -> bool) -> PortableMask {
-    let mut m = 0u8;
+    let mut m = 0u16;
     for i in 0..N {
-        m |= (f(a.0[i], b.0[i]) as u8) << i;
+        m |= (f(a.0[i], b.0[i]) as u16) << i;
     }
     PortableMask(m)
 }
@@ -244,7 +246,7 @@ impl Lanes for Portable {
     }
 }
 
-/// Three lanes of vectors: eight `Vec3`s, one per lane.
+/// Three lanes of vectors: sixteen `Vec3`s, one per lane.
 #[derive(Clone, Copy)]
 pub struct V3<L> {
     pub x: L,
@@ -354,7 +356,7 @@ impl<L: Lanes> Neg for V3<L> {
     }
 }
 
-/// [`crate::math::offset_origin`] on eight points: the same integer and near-zero steps,
+/// [`crate::math::offset_origin`] on sixteen points: the same integer and near-zero steps,
 /// the latter relative to the scene's `scale`.
 #[inline(always)]
 pub fn offset_origin<L: Lanes>(p: V3<L>, n: V3<L>, scale: f32) -> V3<L> {
@@ -376,9 +378,32 @@ pub fn offset_origin<L: Lanes>(p: V3<L>, n: V3<L>, scale: f32) -> V3<L> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::math::Vec3;
+
+    /// Operands for comparing lane kinds op by op: signs, zeros, infinities, tiny values.
+    pub(crate) const SAMPLE_A: [f32; N] = [
+        0.5,
+        -1.25,
+        3.0,
+        f32::INFINITY,
+        -0.0,
+        1e-30,
+        7.5,
+        -2.5,
+        100.25,
+        -0.001,
+        f32::NEG_INFINITY,
+        2.0,
+        0.0,
+        -7.0,
+        1e10,
+        0.3,
+    ];
+    pub(crate) const SAMPLE_B: [f32; N] = [
+        2.0, -1.25, -3.5, 1.0, 0.0, 4.0, -7.5, 0.25, -100.25, 0.5, 3.0, 2.0, -0.0, -7.5, 1e-10, 0.3,
+    ];
 
     #[test]
     fn offset_matches_the_scalar_function_bit_for_bit() {
@@ -403,12 +428,16 @@ mod tests {
 
     #[test]
     fn masks_and_select() {
-        let a = Portable::from_array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, f32::NAN]);
+        let mut v = [9.0; N];
+        v[..8].copy_from_slice(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, f32::NAN]);
+        v[N - 1] = -1.0;
+        let a = Portable::from_array(v);
         let m = a.lt(Portable::splat(3.0));
-        assert_eq!(m.bits(), 0b0000_0111);
+        assert_eq!(m.bits(), 0b0000_0111 | 1 << (N - 1));
         assert_eq!(a.ne(a).bits(), 0b1000_0000);
         let s = Portable::select(m, Portable::splat(-1.0), a);
         assert_eq!(s.0[..4], [-1.0, -1.0, -1.0, 3.0]);
-        assert!(!m.all() && m.any() && PortableMask::from_bits(0xff).all());
+        assert!(!m.all() && m.any() && PortableMask::from_bits((1 << N) - 1).all());
+        assert!(!PortableMask::from_bits((1 << N) - 2).all());
     }
 }

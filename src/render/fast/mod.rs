@@ -7,19 +7,22 @@
 //!   disjoint slice of the output; a worker renders a strip tile by tile with its own
 //!   thread-local [`kernels::Workspace`], so there is no shared state and, once warm, no
 //!   allocation.
-//! - **A wavefront in eight-wide SIMD** ([`kernels`]): rays are traced eight at a time,
+//! - **A wavefront in sixteen-wide SIMD** ([`kernels`]): rays are traced sixteen at a time,
 //!   depth by depth; shadow rays per light are packets with an early exit once all are
 //!   blocked; shading runs in lanes, once per distinct primitive and material of a chunk.
 //! - **Brute force for small scenes** ([`compiled`]): up to a few dozen primitives are all
 //!   tested against each packet, which needs no coherence; larger scenes go through the
 //!   scene's accelerator lane by lane.
-//! - **AVX2 by runtime detection** ([`avx2`]), a portable fallback elsewhere ([`lanes`]).
+//! - **AVX-512 or AVX2 by runtime detection** ([`avx512`], [`avx2`]), a portable fallback
+//!   elsewhere ([`lanes`]).
 //!
 //! Ray counts are the reference's: one primary ray per pixel, the same shadow, reflected
 //! and refracted rays.
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 pub mod compiled;
 pub mod kernels;
 pub mod lanes;
@@ -69,35 +72,56 @@ impl View {
     }
 }
 
-/// Which lanes the kernels run in.
+/// Which lanes the kernels run in (always sixteen of them; see [`lanes`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LaneKind {
     /// Plain arrays (SSE2 or NEON by the compiler): runs everywhere.
     Portable,
-    /// 256-bit AVX2, only where the CPU has it.
+    /// Two 256-bit AVX2 registers, only where the CPU has AVX2 and FMA.
     Avx2,
+    /// One 512-bit AVX-512 register, only where the CPU has AVX-512F.
+    Avx512,
 }
 
 impl LaneKind {
     /// The widest kind this CPU runs.
     pub fn best() -> LaneKind {
         #[cfg(target_arch = "x86_64")]
-        if avx2::available() {
-            return LaneKind::Avx2;
+        {
+            if avx512::available() {
+                return LaneKind::Avx512;
+            }
+            if avx2::available() {
+                return LaneKind::Avx2;
+            }
         }
         LaneKind::Portable
+    }
+
+    /// Whether this CPU runs this kind.
+    pub fn available(self) -> bool {
+        match self {
+            LaneKind::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            LaneKind::Avx2 => avx2::available(),
+            #[cfg(target_arch = "x86_64")]
+            LaneKind::Avx512 => avx512::available(),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
     }
 
     pub fn name(self) -> &'static str {
         match self {
             LaneKind::Portable => "portable",
             LaneKind::Avx2 => "avx2",
+            LaneKind::Avx512 => "avx512",
         }
     }
 }
 
 /// `Camera`'s numbers for one frame, computed with `Camera::new`'s arithmetic (so the rays
-/// are bit-identical; tested) and public so the kernels can make eight rays at once.
+/// are bit-identical; tested) and public so the kernels can make sixteen rays at once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraFrame {
     pub origin: Vec3,
@@ -206,12 +230,14 @@ impl FastRenderer {
         self
     }
 
-    /// Uses `lanes` if this CPU has them; the portable ones otherwise.
+    /// Uses `lanes` if this CPU has them; else the widest narrower kind it has (AVX-512,
+    /// then AVX2, then portable).
     pub fn with_lanes(mut self, lanes: LaneKind) -> Self {
-        self.lanes = match lanes {
-            LaneKind::Avx2 => LaneKind::best(),
-            LaneKind::Portable => LaneKind::Portable,
-        };
+        self.lanes = [LaneKind::Avx512, LaneKind::Avx2, LaneKind::Portable]
+            .into_iter()
+            .skip_while(|&k| k != lanes)
+            .find(|k| k.available())
+            .unwrap_or(LaneKind::Portable);
         self
     }
 
@@ -330,7 +356,11 @@ fn render_strip(
 ) -> RayStats {
     match lanes {
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `LaneKind::Avx2` is only ever set after `avx2::available()` said yes.
+        // SAFETY: `FastRenderer::lanes` holds `Avx512` only after `avx512::available()`
+        // said yes (`LaneKind::best`, `with_lanes`).
+        LaneKind::Avx512 => unsafe { avx512::render_strip_avx512(job, ws, out) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: likewise `Avx2` only after `avx2::available()`.
         LaneKind::Avx2 => unsafe { avx2::render_strip_avx2(job, ws, out) },
         _ => kernels::render_strip::<lanes::Portable>(job, ws, out),
     }
