@@ -572,6 +572,81 @@ fn ply_ascii_and_binary_both_endiannesses_read_the_same() {
     assert_eq!(meshes[1], meshes[2]);
 }
 
+/// The octahedron as a binary PLY of triangles only (the parallel fast path), with
+/// `uchar` counts and `int` indices, in either byte order.
+fn octahedron_ply_binary(big: bool) -> Vec<u8> {
+    let (v, f) = octahedron();
+    let order = if big { "big" } else { "little" };
+    let mut out = format!(
+        "ply\nformat binary_{order}_endian 1.0\nelement vertex 6\nproperty float x\nproperty float y\nproperty float z\nelement face 8\nproperty list uchar int vertex_indices\nend_header\n"
+    )
+    .into_bytes();
+    for p in &v {
+        for c in p.to_array() {
+            out.extend_from_slice(&if big { c.to_be_bytes() } else { c.to_le_bytes() });
+        }
+    }
+    for t in &f {
+        out.push(3);
+        for &i in t {
+            let i = i as i32;
+            out.extend_from_slice(&if big { i.to_be_bytes() } else { i.to_le_bytes() });
+        }
+    }
+    out
+}
+
+#[test]
+fn ply_binary_triangles_take_the_fast_path_and_still_check_every_index() {
+    let d = dir("ply-fast");
+    let ascii = ply::load(&write(&d, "a.ply", octahedron_ply_ascii()), MeshOptions::default())
+        .unwrap()
+        .mesh;
+    let (_, f) = octahedron();
+    for big in [false, true] {
+        let bytes = octahedron_ply_binary(big);
+        let l = ply::load(&write(&d, "b.ply", &bytes), MeshOptions::default()).unwrap();
+        assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+        assert_eq!(l.mesh, ascii, "big-endian: {big}");
+        assert_eq!(l.mesh.triangles, f);
+        // A negative index (-2 as int) in the fourth face: the general reader takes over
+        // and names the byte and the face.
+        let mut neg = bytes.clone();
+        let at = neg.len() - 5 * 13 + 1 + 4;
+        let v: i32 = -2;
+        neg[at..at + 4].copy_from_slice(&if big { v.to_be_bytes() } else { v.to_le_bytes() });
+        let e = ply::load(&write(&d, "neg.ply", &neg), MeshOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("neg.ply: at byte") && e.contains("face 3 has vertex index -2"),
+            "{e}"
+        );
+        // An index past the vertices is refused after parsing, naming the triangle.
+        let mut far = bytes.clone();
+        let v: i32 = 6;
+        far[at..at + 4].copy_from_slice(&if big { v.to_be_bytes() } else { v.to_le_bytes() });
+        let e = ply::load(&write(&d, "far.ply", &far), MeshOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("triangle 3 uses vertex 6") && e.contains("only 6"), "{e}");
+        // A quad among triangles: the general reader, fan-triangulated.
+        let mut quad = bytes.clone();
+        let hdr = quad.len() - 8 * 13;
+        quad.truncate(hdr);
+        let digit = quad.windows(14).position(|w| w == b"element face 8").unwrap() + 13;
+        quad[digit] = b'1';
+        quad.push(4);
+        for i in [0i32, 2, 1, 3] {
+            quad.extend_from_slice(&if big { i.to_be_bytes() } else { i.to_le_bytes() });
+        }
+        let m = ply::load(&write(&d, "quad.ply", &quad), MeshOptions::default())
+            .unwrap()
+            .mesh;
+        assert_eq!(m.triangles, vec![[0, 2, 1], [0, 1, 3]]);
+    }
+}
+
 #[test]
 fn ply_hostile_files_are_refused_with_the_reason() {
     let d = dir("ply-hostile");
@@ -766,6 +841,54 @@ fn gltf_hostile_files_are_refused_with_the_reason() {
         e.contains("broken.gltf") && e.contains("invalid glTF"),
         "{e}"
     );
+    // A .bin shorter than its declared byteLength.
+    write(&d, "short.bin", &bin[..bin.len() - 8]);
+    let e = err("short.gltf", json.replace("q.bin", "short.bin"));
+    assert!(e.contains("short.gltf") && e.contains("buffer"), "{e}");
+
+    // Repairs with warnings: 5 indices (one triangle and two left over), a NaN corner
+    // on the second triangle's own vertex... here vertex 1, used by the first triangle
+    // only; a texture file that does not exist.
+    let five = json.replacen(r#""count": 6, "type": "SCALAR""#, r#""count": 5, "type": "SCALAR""#, 1);
+    assert_ne!(five, json);
+    let p = write(&d, "five.gltf", five);
+    let a = gltf::load(&p, MeshOptions::default()).unwrap();
+    assert_eq!(a.parts[0].mesh.triangle_count(), 1);
+    assert!(
+        a.warnings.iter().any(|w| w.contains("five.gltf") && w.contains("has 5 indices") && w.contains("last 2")),
+        "{:?}",
+        a.warnings
+    );
+    let mut nan_bin = bin.clone();
+    nan_bin[12..16].copy_from_slice(&f32::NAN.to_le_bytes());
+    write(&d, "nan.bin", &nan_bin);
+    let p = write(&d, "nan.gltf", json.replace("q.bin", "nan.bin"));
+    let a = gltf::load(&p, MeshOptions::default()).unwrap();
+    assert_eq!(a.parts[0].mesh.triangle_count(), 1);
+    assert!(
+        a.warnings.iter().any(|w| w.contains("nan.gltf") && w.contains("skipped 1 face(s) with a NaN")),
+        "{:?}",
+        a.warnings
+    );
+    let tex = json
+        .replace(
+            r#""pbrMetallicRoughness": {"#,
+            r#""pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "#,
+        )
+        .replace(
+            r#""materials": ["#,
+            r#""images": [{"uri": "no%20such.png"}], "textures": [{"source": 0}], "materials": ["#,
+        );
+    let p = write(&d, "tex.gltf", tex);
+    let a = gltf::load(&p, MeshOptions::default()).unwrap();
+    assert!(
+        a.warnings.iter().any(|w| w.contains("no such.png") && w.contains("plain colour")),
+        "{:?}",
+        a.warnings
+    );
+    assert_eq!(a.parts[0].mesh.materials[0].pattern.texture, None);
+    assert_eq!(a.parts[0].mesh.materials[0].pattern.colors[0], Color::new(0.5, 0.25, 1.0));
+
     // A truncated GLB.
     let g = octahedron_gltf(None);
     let mut b = glb(&g.json, &g.bin);
@@ -904,53 +1027,35 @@ material = { color = [0.1, 0.2, 0.3] }
     assert_eq!(desc.meshes.len(), 3);
     assert!(desc.meshes.iter().all(|m| m.shared));
     let scene = Scene::build(desc).unwrap();
-    assert_eq!(scene.primitives.len(), 24);
-    // One copy of the vertices for all three placements.
-    let mut distinct: Vec<*const Mesh> = Vec::new();
-    let mut objects = Vec::new();
+    // Two-level: one primitive per placement (the octahedron has one material group),
+    // all over one bottom-level BVH of the one mesh.
+    assert_eq!(scene.primitives.len(), 3);
+    let mut blases = Vec::new();
     for p in &scene.primitives {
-        let Shape::MeshTriangle(t) = &p.shape else {
-            panic!("expected mesh triangles")
+        let Shape::MeshInstance(i) = &p.shape else {
+            panic!("expected mesh instances, got {}", p.shape.kind())
         };
-        if !distinct.contains(&Arc::as_ptr(&t.mesh)) {
-            distinct.push(Arc::as_ptr(&t.mesh));
-        }
-        objects.push(p.object);
+        blases.push(Arc::as_ptr(&i.blas));
+        assert_eq!(i.blas.triangles.len(), 8);
     }
-    assert_eq!(distinct.len(), 1, "instances must share one mesh");
-    let Shape::MeshTriangle(first) = &scene.primitives[0].shape else {
+    assert!(blases.iter().all(|&b| b == blases[0]), "instances must share one level");
+    let Shape::MeshInstance(first) = &scene.primitives[0].shape else {
         unreachable!()
     };
-    let one_copy = first.mesh.memory_bytes();
     // 6 positions and 6 normals (12 bytes each) and 8 triangles (12 bytes).
-    assert_eq!(one_copy, 6 * 12 + 6 * 12 + 8 * 12);
-    // Each placement is its own object (medium); its triangles share the id.
-    assert_eq!(objects[0], objects[7]);
-    assert_ne!(objects[0], objects[8]);
-    assert_eq!(objects[8], objects[15]);
+    assert_eq!(first.blas.mesh.memory_bytes(), 6 * 12 + 6 * 12 + 8 * 12);
+    // Each placement is its own object (medium).
+    let objects: Vec<u32> = scene.primitives.iter().map(|p| p.object).collect();
+    assert_eq!(objects, vec![0, 1, 2]);
     // Bounds: the first at the origin, the second moved by 3, the third doubled then -4.
     assert!(close(scene.bounds().min, Vec3::new(-6.0, -2.0, -2.0)));
     assert!(close(scene.bounds().max, Vec3::new(4.0, 2.0, 2.0)));
     // Materials: gold for the mesh and the first instance (inherited), the inline one last.
     let gold = Color::new(1.0, 0.8, 0.2);
-    assert_eq!(
-        scene.materials[scene.primitives[0].material as usize]
-            .pattern
-            .colors[0],
-        gold
-    );
-    assert_eq!(
-        scene.materials[scene.primitives[8].material as usize]
-            .pattern
-            .colors[0],
-        gold
-    );
-    assert_eq!(
-        scene.materials[scene.primitives[16].material as usize]
-            .pattern
-            .colors[0],
-        Color::new(0.1, 0.2, 0.3)
-    );
+    let color_of = |k: usize| scene.materials[scene.primitives[k].material as usize].pattern.colors[0];
+    assert_eq!(color_of(0), gold);
+    assert_eq!(color_of(1), gold);
+    assert_eq!(color_of(2), Color::new(0.1, 0.2, 0.3));
     let out = render(&scene, &RenderOptions::default());
     assert!(out.image.pixels.iter().any(|c| c.max_element() > 0.3));
 
@@ -967,6 +1072,130 @@ material = { color = [0.1, 0.2, 0.3] }
         e.contains("no mesh object named `octo`") && e.contains("did you mean `octa`"),
         "{e}"
     );
+}
+
+/// A bumpy `n × n` grid of quads in [0, 1]² with two materials: the left half red, the
+/// right half blue.
+fn two_material_grid(n: u32) -> Mesh {
+    let (positions, triangles) = grid(n);
+    let face_materials = triangles
+        .iter()
+        .map(|t| u32::from(positions[t[0] as usize].x >= 0.5))
+        .collect();
+    Mesh {
+        positions: positions
+            .into_iter()
+            .map(|p| Vec3::new(p.x, p.y, p.z * 3.0))
+            .collect(),
+        triangles,
+        face_materials,
+        materials: vec![
+            Material::colored(Color::new(0.9, 0.1, 0.1)),
+            Material::colored(Color::new(0.1, 0.1, 0.9)),
+        ],
+        ..Mesh::default()
+    }
+}
+
+/// `count` placements of `mesh` on a row, shared (instances) or baked (copies).
+fn placements(mesh: &Arc<Mesh>, count: usize, shared: bool) -> Scene {
+    let mut desc = SceneDesc::default();
+    desc.render.width = 48;
+    desc.render.height = 24;
+    desc.camera = CameraDesc {
+        position: Vec3::new(4.0, 0.5, 6.0),
+        look_at: Vec3::new(4.0, 0.5, 0.0),
+        up: Vec3::Y,
+        fov_degrees: 50.0,
+    };
+    desc.lights
+        .push(Light::point(Vec3::new(2.0, 4.0, 6.0), Color::ONE));
+    for k in 0..count {
+        desc.meshes.push(whitted::scene::MeshObjectDesc {
+            name: Some(format!("copy {k}")),
+            mesh: mesh.clone(),
+            transform: Some(Transform::translate(Vec3::new(1.25 * k as f32, 0.0, 0.0))),
+            material: None,
+            shared,
+        });
+    }
+    Scene::build(desc).unwrap()
+}
+
+#[test]
+fn instancing_costs_one_copy_and_renders_like_baked_copies() {
+    use std::mem::size_of;
+    use whitted::scene::Scene;
+    let mesh = Arc::new(two_material_grid(40)); // 3,200 triangles
+    let one = placements(&mesh, 1, true);
+    let many = placements(&mesh, 64, true);
+    // Two material groups: two primitives per placement, over two shared bottom levels.
+    assert_eq!(one.primitives.len(), 2);
+    assert_eq!(many.primitives.len(), 128);
+    let mut levels: Vec<*const whitted::geometry::MeshBlas> = Vec::new();
+    let mut level_bytes = 0;
+    for p in &many.primitives {
+        let Shape::MeshInstance(i) = &p.shape else {
+            panic!("expected instances")
+        };
+        assert!(Arc::ptr_eq(&i.blas.mesh, &mesh), "the mesh itself, not a copy");
+        if !levels.contains(&Arc::as_ptr(&i.blas)) {
+            levels.push(Arc::as_ptr(&i.blas));
+            level_bytes += i.blas.memory_bytes();
+        }
+    }
+    assert_eq!(levels.len(), 2);
+    // The groups split the triangles by material, 1,600 each.
+    let Shape::MeshInstance(left) = &many.primitives[0].shape else {
+        unreachable!()
+    };
+    assert_eq!(left.blas.triangles.len(), 1600);
+    let copy = mesh.memory_bytes() + level_bytes;
+    assert!(copy > 100_000, "one copy of mesh and BVH is {copy} bytes");
+    // 63 more placements cost their primitives, transforms and top-level nodes only:
+    // less than one more copy of the mesh and its BVH would.
+    let per_placement = 2 * (size_of::<whitted::geometry::Primitive>() + size_of::<Transform>());
+    let extra = many.geometry_bytes() - one.geometry_bytes();
+    let top = many.accel().memory_bytes();
+    assert!(
+        extra <= 63 * per_placement + top + 128 * size_of::<whitted::geometry::Primitive>(),
+        "{extra} bytes for 63 placements"
+    );
+    assert!(extra < copy, "{extra} bytes added, one copy is {copy}");
+    // Baked copies cost a copy each.
+    let baked = placements(&mesh, 8, false);
+    assert_eq!(baked.primitives.len(), 8 * 3200);
+    assert!(baked.geometry_bytes() > 8 * mesh.memory_bytes());
+
+    // The same image either way: both top levels agree bit for bit, and instances match
+    // baked copies (rays moved into the mesh versus vertices moved out: rounding only).
+    let few = placements(&mesh, 6, true);
+    let inst = render(&few, &RenderOptions::default()).image;
+    let brute = render(
+        &Scene::clone(&few).with_accel(AccelKind::None),
+        &RenderOptions::default(),
+    )
+    .image;
+    assert_eq!(inst.pixels, brute.pixels);
+    let flat = render(&placements(&mesh, 6, false), &RenderOptions::default()).image;
+    let red = inst
+        .pixels
+        .iter()
+        .filter(|c| c.x > 0.3 && c.z < 0.2)
+        .count();
+    let blue = inst
+        .pixels
+        .iter()
+        .filter(|c| c.z > 0.3 && c.x < 0.2)
+        .count();
+    assert!(red > 25 && blue > 25, "red {red}, blue {blue}");
+    let off = inst
+        .pixels
+        .iter()
+        .zip(&flat.pixels)
+        .filter(|(a, b)| (**a - **b).abs().max_element() > 1e-3)
+        .count();
+    assert!(off <= inst.pixels.len() / 200, "{off} pixels differ");
 }
 
 #[test]
@@ -1110,7 +1339,7 @@ fn grid(n: u32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
 }
 
 #[test]
-#[ignore = "benchmark: cargo test --release --test meshes -- --ignored --nocapture"]
+#[ignore = "benchmark (see also `whitted bench load`): cargo test --release --test meshes -- --ignored --nocapture"]
 fn load_speed_of_a_million_triangles() {
     let d = dir("bench");
     let (v, f) = grid(708); // 1,002,528 triangles
@@ -1131,40 +1360,9 @@ fn load_speed_of_a_million_triangles() {
     };
     let ply_path = write(&d, "big.ply", ply::write_binary_le(&v, &f));
     report("binary PLY", &ply_path);
-    let mut obj_text = String::with_capacity(f.len() * 30);
-    for p in &v {
-        obj_text += &format!("v {} {} {}\n", p.x, p.y, p.z);
-    }
-    for t in &f {
-        obj_text += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
-    }
-    let obj_path = write(&d, "big.obj", obj_text);
+    let obj_path = write(&d, "big.obj", obj::write_obj(&v, &f));
     report("OBJ", &obj_path);
-    let idx: Vec<u32> = f.iter().flatten().copied().collect();
-    // The test's glTF writer uses u16 indices; write u32 ones for this size.
-    let mut bin = Vec::new();
-    for p in &v {
-        for c in p.to_array() {
-            bin.extend_from_slice(&c.to_le_bytes());
-        }
-    }
-    let pos_len = bin.len();
-    for i in &idx {
-        bin.extend_from_slice(&i.to_le_bytes());
-    }
-    let json = format!(
-        r#"{{"asset": {{"version": "2.0"}}, "buffers": [{{"byteLength": {}}}],
- "bufferViews": [{{"buffer": 0, "byteLength": {pos_len}}}, {{"buffer": 0, "byteOffset": {pos_len}, "byteLength": {}}}],
- "accessors": [{{"bufferView": 0, "componentType": 5126, "count": {}, "type": "VEC3", "min": [0, 0, -1], "max": [1, 1, 1]}},
-               {{"bufferView": 1, "componentType": 5125, "count": {}, "type": "SCALAR"}}],
- "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0}}, "indices": 1}}]}}],
- "nodes": [{{"mesh": 0}}], "scenes": [{{"nodes": [0]}}]}}"#,
-        bin.len(),
-        idx.len() * 4,
-        v.len(),
-        idx.len()
-    );
-    let glb_path = write(&d, "big.glb", glb(&json, &bin));
+    let glb_path = write(&d, "big.glb", gltf::write_glb(&v, &f));
     report("GLB", &glb_path);
     let _ = std::fs::remove_dir_all(&d);
 }

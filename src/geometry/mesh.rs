@@ -374,29 +374,9 @@ impl MeshTriangle {
         }
     }
 
-    /// Möller–Trumbore, two-sided, as [`super::Triangle`].
     #[inline]
     fn intersect_local(&self, ray: &Ray, t_max: f32) -> Option<ShapeHit> {
-        let [p0, p1, p2] = self.mesh.corners(self.index as usize);
-        let (e1, e2) = (p1 - p0, p2 - p0);
-        let p = ray.dir.cross(e2);
-        let det = e1.dot(p);
-        if det == 0.0 {
-            return None;
-        }
-        let inv_det = 1.0 / det;
-        let s = ray.origin - p0;
-        let u = s.dot(p) * inv_det;
-        if !(0.0..=1.0).contains(&u) {
-            return None;
-        }
-        let q = s.cross(e1);
-        let v = ray.dir.dot(q) * inv_det;
-        if v < 0.0 || u + v > 1.0 {
-            return None;
-        }
-        let t = e2.dot(q) * inv_det;
-        (t > 0.0 && t < t_max).then_some(ShapeHit { t, u, v, part: 0 })
+        intersect_triangle(&self.mesh, self.index, ray, t_max)
     }
 
     /// Surface data in world space.
@@ -426,55 +406,7 @@ impl MeshTriangle {
     }
 
     fn surface_local(&self, ray: &Ray, hit: &ShapeHit) -> (Surface, MeshAttributes) {
-        let m = &*self.mesh;
-        let tri = m.triangles[self.index as usize];
-        let [i0, i1, i2] = tri.map(|i| i as usize);
-        let c = m.corners(self.index as usize);
-        let (u, v) = (hit.u, hit.v);
-        let w = 1.0 - u - v;
-        // From barycentrics, not o + t·d: the error is then relative to the vertices.
-        let point = c[0] + (c[1] - c[0]) * u + (c[2] - c[0]) * v;
-        let mut normal = (c[1] - c[0]).cross(c[2] - c[0]).normalize();
-        let mut shading_normal = normal;
-        let mut shadow_point = point;
-        if !m.normals.is_empty() {
-            let n = [m.normals[i0], m.normals[i1], m.normals[i2]];
-            // "Outside" is where the modeller's normals point, as for a lone triangle.
-            if normal.dot(n[0] + n[1] + n[2]) < 0.0 {
-                normal = -normal;
-            }
-            shading_normal = (n[0] * w + n[1] * u + n[2] * v).normalize_or(normal);
-            if ray.dir.dot(normal) < 0.0 {
-                shadow_point = terminator_point(point, &c, &n, [w, u, v]);
-            }
-        }
-        let uv = if m.uvs.is_empty() {
-            Vec2::new(u, v)
-        } else {
-            m.uvs[i0] * w + m.uvs[i1] * u + m.uvs[i2] * v
-        };
-        let color = if m.colors.is_empty() {
-            Color::ONE
-        } else {
-            m.colors[i0] * w + m.colors[i1] * u + m.colors[i2] * v
-        };
-        let pattern_point = match &m.pattern_from_mesh {
-            Some(f) => f.transform_point3(point),
-            None => point,
-        };
-        (
-            Surface {
-                point,
-                normal,
-                shading_normal,
-                pattern_point,
-            },
-            MeshAttributes {
-                uv,
-                color,
-                shadow_point,
-            },
-        )
+        surface_of_triangle(&self.mesh, self.index, ray, hit)
     }
 
     pub fn bounds(&self) -> Aabb {
@@ -484,6 +416,90 @@ impl MeshTriangle {
             Some(tf) => b.transformed(&tf.world_from_object),
         }
     }
+}
+
+/// Möller–Trumbore, two-sided, as [`super::Triangle`], against triangle `index` of `mesh`
+/// in the mesh's own space (`part` of the hit is 0).
+#[inline]
+pub fn intersect_triangle(mesh: &Mesh, index: u32, ray: &Ray, t_max: f32) -> Option<ShapeHit> {
+    let [p0, p1, p2] = mesh.corners(index as usize);
+    let (e1, e2) = (p1 - p0, p2 - p0);
+    let p = ray.dir.cross(e2);
+    let det = e1.dot(p);
+    if det == 0.0 {
+        return None;
+    }
+    let inv_det = 1.0 / det;
+    let s = ray.origin - p0;
+    let u = s.dot(p) * inv_det;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let v = ray.dir.dot(q) * inv_det;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv_det;
+    (t > 0.0 && t < t_max).then_some(ShapeHit { t, u, v, part: 0 })
+}
+
+/// Surface data and mesh attributes of a hit on triangle `index` of `mesh`, in the mesh's
+/// own space (`ray` in that space too).
+pub fn surface_of_triangle(
+    m: &Mesh,
+    index: u32,
+    ray: &Ray,
+    hit: &ShapeHit,
+) -> (Surface, MeshAttributes) {
+    let tri = m.triangles[index as usize];
+    let [i0, i1, i2] = tri.map(|i| i as usize);
+    let c = m.corners(index as usize);
+    let (u, v) = (hit.u, hit.v);
+    let w = 1.0 - u - v;
+    // From barycentrics, not o + t·d: the error is then relative to the vertices.
+    let point = c[0] + (c[1] - c[0]) * u + (c[2] - c[0]) * v;
+    let mut normal = (c[1] - c[0]).cross(c[2] - c[0]).normalize();
+    let mut shading_normal = normal;
+    let mut shadow_point = point;
+    if !m.normals.is_empty() {
+        let n = [m.normals[i0], m.normals[i1], m.normals[i2]];
+        // "Outside" is where the modeller's normals point, as for a lone triangle.
+        if normal.dot(n[0] + n[1] + n[2]) < 0.0 {
+            normal = -normal;
+        }
+        shading_normal = (n[0] * w + n[1] * u + n[2] * v).normalize_or(normal);
+        if ray.dir.dot(normal) < 0.0 {
+            shadow_point = terminator_point(point, &c, &n, [w, u, v]);
+        }
+    }
+    let uv = if m.uvs.is_empty() {
+        Vec2::new(u, v)
+    } else {
+        m.uvs[i0] * w + m.uvs[i1] * u + m.uvs[i2] * v
+    };
+    let color = if m.colors.is_empty() {
+        Color::ONE
+    } else {
+        m.colors[i0] * w + m.colors[i1] * u + m.colors[i2] * v
+    };
+    let pattern_point = match &m.pattern_from_mesh {
+        Some(f) => f.transform_point3(point),
+        None => point,
+    };
+    (
+        Surface {
+            point,
+            normal,
+            shading_normal,
+            pattern_point,
+        },
+        MeshAttributes {
+            uv,
+            color,
+            shadow_point,
+        },
+    )
 }
 
 /// Hanika's shadow-terminator offset: project `p` onto the tangent plane of each corner

@@ -9,6 +9,7 @@ mod cone;
 mod cuboid;
 mod cylinder;
 mod disk;
+mod instance;
 mod mesh;
 mod plane;
 mod primitive;
@@ -19,7 +20,11 @@ pub use cone::Cone;
 pub use cuboid::Cuboid;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
-pub use mesh::{Mesh, MeshAttributes, MeshError, MeshTriangle, Repairs, double_area};
+pub use instance::{MeshBlas, MeshInstance};
+pub use mesh::{
+    Mesh, MeshAttributes, MeshError, MeshTriangle, Repairs, double_area, intersect_triangle,
+    surface_of_triangle,
+};
 pub use plane::Plane;
 pub use primitive::{Primitive, SurfaceInteraction};
 pub use sphere::Sphere;
@@ -92,6 +97,8 @@ pub enum Shape {
     Triangle(Triangle),
     /// One triangle of a shared [`Mesh`].
     MeshTriangle(MeshTriangle),
+    /// A placement of a shared mesh with its own BVH (two-level instancing).
+    MeshInstance(MeshInstance),
 }
 
 impl Shape {
@@ -107,6 +114,7 @@ impl Shape {
             Shape::Disk(s) => s.intersect(ray, t_max),
             Shape::Triangle(s) => s.intersect(ray, t_max),
             Shape::MeshTriangle(s) => s.intersect(ray, t_max),
+            Shape::MeshInstance(s) => s.intersect(ray, t_max),
         }
     }
 
@@ -121,6 +129,7 @@ impl Shape {
             Shape::Disk(s) => s.surface(ray, hit),
             Shape::Triangle(s) => s.surface(ray, hit),
             Shape::MeshTriangle(s) => s.surface(ray, hit),
+            Shape::MeshInstance(s) => s.surface(ray, hit),
         }
     }
 
@@ -136,6 +145,7 @@ impl Shape {
             Shape::Disk(s) => Some(s.bounds()),
             Shape::Triangle(s) => Some(s.bounds()),
             Shape::MeshTriangle(s) => Some(s.bounds()),
+            Shape::MeshInstance(s) => Some(s.bounds()),
         }
     }
 
@@ -149,7 +159,7 @@ impl Shape {
             Shape::Cone(_) => "cone",
             Shape::Disk(_) => "disk",
             Shape::Triangle(_) => "triangle",
-            Shape::MeshTriangle(_) => "mesh",
+            Shape::MeshTriangle(_) | Shape::MeshInstance(_) => "mesh",
         }
     }
 
@@ -158,6 +168,7 @@ impl Shape {
     pub fn surface_full(&self, ray: &Ray, hit: &ShapeHit) -> (Surface, MeshAttributes) {
         match self {
             Shape::MeshTriangle(s) => s.surface_full(ray, hit),
+            Shape::MeshInstance(s) => s.surface_full(ray, hit),
             other => {
                 let s = other.surface(ray, hit);
                 (s, MeshAttributes::plain(s.point))

@@ -10,10 +10,13 @@ pub use desc::{MeshObjectDesc, MovingObjectDesc, ObjectDesc, RenderSettings, Sce
 
 use crate::accel::{Accel, AccelKind, TraversalStats};
 use crate::camera::{Camera, CameraError};
-use crate::geometry::{Mesh, MeshError, MeshTriangle, Primitive, Shape, SurfaceInteraction};
+use crate::geometry::{
+    Mesh, MeshBlas, MeshError, MeshInstance, MeshTriangle, Primitive, Shape, SurfaceInteraction,
+};
 use crate::math::{Aabb, Color, Motion, Ray, Vec3};
 use crate::render::sampler::Dims;
 use crate::shading::{ExtendedLight, Light, Material};
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Why a [`SceneDesc`] cannot become a [`Scene`].
@@ -71,8 +74,12 @@ fn spawn_scale(bounds: &Aabb, camera: &crate::camera::CameraDesc, planes: &[Prim
 /// Largest image the renderer allocates: 2^28 pixels (3 GiB of float RGB).
 pub const MAX_PIXELS: u64 = 1 << 28;
 
-/// Expands each mesh object into one primitive per triangle, all with the object's id.
-/// A mesh's own materials are appended to `materials` once per distinct mesh.
+/// Places each mesh object. A mesh used once becomes one primitive per triangle (its
+/// transform baked into a copy of the vertices), all with the object's id. A shared mesh
+/// (`MeshObjectDesc::shared`: instanced) becomes one [`MeshInstance`] primitive per
+/// placement and material group, over a bottom-level BVH built once per mesh and group:
+/// the two-level structure of `geometry::instance`. A mesh's own materials are appended
+/// to `materials` once per distinct mesh.
 fn place_meshes(
     meshes: Vec<MeshObjectDesc>,
     materials: &mut Vec<Material>,
@@ -81,6 +88,8 @@ fn place_meshes(
 ) -> Result<(), BuildError> {
     // Per distinct mesh (by pointer): checked once, its materials' offset in the table.
     let mut seen: Vec<(*const Mesh, u32)> = Vec::new();
+    // Bottom levels of each shared mesh, built when first placed.
+    let mut levels: HashMap<*const Mesh, Levels> = HashMap::new();
     for (k, obj) in meshes.into_iter().enumerate() {
         let object = object_names.len() as u32;
         if let Some(m) = obj.material.filter(|&m| m >= materials.len()) {
@@ -113,10 +122,50 @@ fn place_meshes(
         };
         object_names.push(obj.name);
         let transform = obj.transform.filter(|t| !t.is_identity());
-        let (mesh, placement) = match transform {
-            None => (obj.mesh, None),
-            Some(t) if obj.shared => (obj.mesh, Some(Arc::new(t))),
-            Some(t) => (Arc::new(obj.mesh.transformed(&t)), None),
+        if obj.shared {
+            let levels = levels.entry(key).or_default();
+            let groups: Vec<(u32, Arc<MeshBlas>)> =
+                if obj.material.is_some() || obj.mesh.face_materials.is_empty() {
+                    let all = levels.whole.get_or_insert_with(|| {
+                        let all = (0..obj.mesh.triangles.len() as u32).collect();
+                        Arc::new(MeshBlas::new(obj.mesh.clone(), all))
+                    });
+                    vec![(obj.material.map_or(base, |m| m as u32), all.clone())]
+                } else {
+                    levels
+                        .by_material
+                        .get_or_insert_with(|| {
+                            material_groups(&obj.mesh)
+                                .into_iter()
+                                .map(|(m, tris)| (m, Arc::new(MeshBlas::new(obj.mesh.clone(), tris))))
+                                .collect()
+                        })
+                        .iter()
+                        .map(|(m, blas)| (base + m, blas.clone()))
+                        .collect()
+                };
+            for (material, blas) in groups {
+                if blas.triangles.is_empty() {
+                    continue;
+                }
+                let prim = Primitive {
+                    shape: Shape::MeshInstance(MeshInstance::new(blas)),
+                    transform: transform.map(Box::new),
+                    material,
+                    object,
+                };
+                if prim.bounds().is_some_and(|b| !b.is_finite()) {
+                    return Err(BuildError::NonFinite {
+                        object: object as usize,
+                    });
+                }
+                out.push(prim);
+            }
+            continue;
+        }
+        let mesh = match transform {
+            None => obj.mesh,
+            Some(t) => Arc::new(obj.mesh.transformed(&t)),
         };
         out.reserve(mesh.triangles.len());
         for i in 0..mesh.triangles.len() {
@@ -125,11 +174,7 @@ fn place_meshes(
                 None => base + mesh.face_materials.get(i).copied().unwrap_or(0),
             };
             let prim = Primitive {
-                shape: Shape::MeshTriangle(MeshTriangle::new(
-                    mesh.clone(),
-                    i as u32,
-                    placement.clone(),
-                )),
+                shape: Shape::MeshTriangle(MeshTriangle::new(mesh.clone(), i as u32, None)),
                 transform: None,
                 material,
                 object,
@@ -225,6 +270,23 @@ fn absorption_table(
         }
     }
     t.into_iter().map(Option::flatten).collect()
+}
+
+/// The bottom levels of one shared mesh: over all its triangles (for placements with one
+/// material), and one per face material (for placements using the mesh's materials).
+#[derive(Default)]
+struct Levels {
+    whole: Option<Arc<MeshBlas>>,
+    by_material: Option<Vec<(u32, Arc<MeshBlas>)>>,
+}
+
+/// The triangles of `mesh` grouped by face material, in material order.
+fn material_groups(mesh: &Mesh) -> Vec<(u32, Vec<u32>)> {
+    let mut groups: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+    for (i, &m) in mesh.face_materials.iter().enumerate() {
+        groups.entry(m).or_default().push(i as u32);
+    }
+    groups.into_iter().collect()
 }
 
 /// A scene ready to render. Primitives with bounds come first (`0..bounded`, the items of
@@ -472,6 +534,37 @@ impl Scene {
         self.accel.any(ray, t_max, stats, |i, t_max| {
             prims[i as usize].intersect(ray, t_max).is_some()
         })
+    }
+
+    /// Bytes the scene's geometry holds: the primitives (with their boxed transforms),
+    /// each distinct mesh and bottom-level BVH once however many primitives share it, and
+    /// the accelerator. Materials, lights and textures are not counted.
+    pub fn geometry_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let mut meshes: Vec<*const Mesh> = Vec::new();
+        let mut blases: Vec<*const MeshBlas> = Vec::new();
+        let mut bytes = self.primitives.capacity() * size_of::<Primitive>();
+        for p in &self.primitives {
+            if p.transform.is_some() {
+                bytes += size_of::<crate::math::Transform>();
+            }
+            let mesh = match &p.shape {
+                Shape::MeshTriangle(t) => &t.mesh,
+                Shape::MeshInstance(i) => {
+                    if !blases.contains(&Arc::as_ptr(&i.blas)) {
+                        blases.push(Arc::as_ptr(&i.blas));
+                        bytes += i.blas.memory_bytes();
+                    }
+                    &i.blas.mesh
+                }
+                _ => continue,
+            };
+            if !meshes.contains(&Arc::as_ptr(mesh)) {
+                meshes.push(Arc::as_ptr(mesh));
+                bytes += mesh.memory_bytes();
+            }
+        }
+        bytes + self.accel.memory_bytes()
     }
 
     pub fn material_of(&self, hit: &SurfaceInteraction) -> &Material {

@@ -26,6 +26,8 @@ pub enum BenchCommand {
     Frames(FramesArgs),
     /// Closest-hit and any-hit Mrays/s of the wide triangle BVH on a ray file.
     Rays(crate::bench_rays::RaysArgs),
+    /// Load speed of mesh files (generated OBJ, binary PLY and GLB by default): MB/s, triangles/s.
+    Load(crate::bench_load::LoadArgs),
 }
 
 #[derive(Args, Debug)]
@@ -84,6 +86,7 @@ pub fn run_bench(args: BenchArgs) -> Result<u8, Failure> {
     match args.command {
         BenchCommand::Frames(a) => run_frames(a),
         BenchCommand::Rays(a) => crate::bench_rays::run_rays(a),
+        BenchCommand::Load(a) => crate::bench_load::run_load(a),
     }
 }
 

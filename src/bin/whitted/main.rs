@@ -3,6 +3,7 @@
 
 mod bench;
 mod bench_rays;
+mod bench_load;
 mod cli;
 mod explain;
 mod view;

@@ -381,6 +381,17 @@ impl<'b> Loader<'_, 'b> {
                 None => (0..n as u32).collect(),
             };
             let tris = unroll(mode, &indices);
+            let leftover = match mode {
+                Mode::Triangles => indices.len() % 3,
+                _ => 0,
+            };
+            if leftover > 0 {
+                self.warnings.push(format!(
+                    "{}: {what} has {} indices, not a multiple of 3: the last {leftover} were ignored",
+                    self.path.display(),
+                    indices.len()
+                ));
+            }
             has_n |= normals.is_some();
             has_uv |= uvs.is_some();
             has_c |= colors.is_some();
@@ -717,4 +728,56 @@ fn percent_decode(s: &str) -> String {
         i += 1;
     }
     String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Writes a GLB of positions and triangles with `u32` indices (for tests and the load
+/// benchmark).
+pub fn write_glb(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<u8> {
+    let mut bin = Vec::with_capacity(positions.len() * 12 + triangles.len() * 12);
+    for p in positions {
+        for c in p.to_array() {
+            bin.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    let pos_len = bin.len();
+    for t in triangles {
+        for i in t {
+            bin.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    let b = Aabb::from_points(positions.iter().copied());
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "buffers": [{{"byteLength": {}}}],
+ "bufferViews": [{{"buffer": 0, "byteLength": {pos_len}}}, {{"buffer": 0, "byteOffset": {pos_len}, "byteLength": {}}}],
+ "accessors": [{{"bufferView": 0, "componentType": 5126, "count": {}, "type": "VEC3", "min": [{}, {}, {}], "max": [{}, {}, {}]}},
+               {{"bufferView": 1, "componentType": 5125, "count": {}, "type": "SCALAR"}}],
+ "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0}}, "indices": 1}}]}}],
+ "nodes": [{{"mesh": 0}}], "scenes": [{{"nodes": [0]}}], "scene": 0}}"#,
+        bin.len(),
+        triangles.len() * 12,
+        positions.len(),
+        b.min.x,
+        b.min.y,
+        b.min.z,
+        b.max.x,
+        b.max.y,
+        b.max.z,
+        triangles.len() * 3
+    );
+    let mut j = json.into_bytes();
+    while !j.len().is_multiple_of(4) {
+        j.push(b' ');
+    }
+    let total = 12 + 8 + j.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&j);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
 }

@@ -84,6 +84,8 @@ pub fn parse_obj(
     // One mesh vertex per distinct (v, vt, vn) triple; MISSING where a part is absent.
     let mut vertex_of: HashMap<[u32; 3], u32, BuildHasherDefault<FxHasher>> = HashMap::default();
     let mut corner_keys: Vec<[u32; 3]> = Vec::new();
+    // Per position: the mesh vertex of its first (v, vt, vn) corner and that (vt, vn).
+    let mut first_use: Vec<(u32, [u32; 2])> = Vec::new();
     let mut face: Vec<u32> = Vec::new();
     let (mut any_vt, mut any_vn) = (false, false);
     let mut named: HashMap<String, u32> = HashMap::new();
@@ -109,7 +111,10 @@ pub fn parse_obj(
             }
             continue;
         };
-        let text = text.split('#').next().unwrap_or("");
+        let text = match text.as_bytes().iter().position(|&b| b == b'#') {
+            Some(i) => &text[..i],
+            None => text,
+        };
         let mut words = text.split_ascii_whitespace();
         let Some(keyword) = words.next() else {
             continue;
@@ -173,11 +178,26 @@ pub fn parse_obj(
                         .map_err(|m| err(format!("bad face vertex `{w}`: {m}")))?;
                     any_vt |= key[1] != MISSING;
                     any_vn |= key[2] != MISSING;
-                    let next = corner_keys.len() as u32;
-                    let v = *vertex_of.entry(key).or_insert_with(|| {
+                    // Most positions are used with one (vt, vn) pair: remember the first
+                    // per position (an array lookup); only other pairs go to the map.
+                    if first_use.len() < positions.len() {
+                        first_use.resize(positions.len(), (MISSING, [MISSING; 2]));
+                    }
+                    let slot = &mut first_use[key[0] as usize];
+                    let v = if slot.0 == MISSING {
+                        let next = corner_keys.len() as u32;
                         corner_keys.push(key);
+                        *slot = (next, [key[1], key[2]]);
                         next
-                    });
+                    } else if slot.1 == [key[1], key[2]] {
+                        slot.0
+                    } else {
+                        let next = corner_keys.len() as u32;
+                        *vertex_of.entry(key).or_insert_with(|| {
+                            corner_keys.push(key);
+                            next
+                        })
+                    };
                     face.push(v);
                 }
                 if face.len() < 3 {
@@ -294,9 +314,7 @@ fn parse_corner(
             }
             continue;
         }
-        let i: i64 = part
-            .parse()
-            .map_err(|_| format!("`{part}` is not an integer"))?;
+        let i = parse_index(part).ok_or_else(|| format!("`{part}` is not an integer"))?;
         let count = counts[slot] as i64;
         // 1-based from the start, or negative: relative to the last one defined.
         let resolved = if i > 0 { i - 1 } else { count + i };
@@ -309,6 +327,29 @@ fn parse_corner(
         key[slot] = resolved as u32;
     }
     Ok(key)
+}
+
+/// A decimal integer with an optional sign (what `i64::from_str` accepts), without its
+/// generic overhead; `None` on anything else or on overflow.
+#[inline]
+fn parse_index(w: &str) -> Option<i64> {
+    let b = w.as_bytes();
+    let (neg, digits) = match b.first()? {
+        b'-' => (true, &b[1..]),
+        b'+' => (false, &b[1..]),
+        _ => (false, b),
+    };
+    if digits.is_empty() || digits.len() > 18 {
+        return w.parse().ok();
+    }
+    let mut n: i64 = 0;
+    for &d in digits {
+        if !d.is_ascii_digit() {
+            return None;
+        }
+        n = n * 10 + (d - b'0') as i64;
+    }
+    Some(if neg { -n } else { n })
 }
 
 #[inline]
@@ -556,4 +597,17 @@ impl Hasher for FxHasher {
     fn finish(&self) -> u64 {
         self.hash
     }
+}
+
+/// Writes an OBJ of positions and triangles (for tests and the load benchmark).
+pub fn write_obj(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<u8> {
+    use std::fmt::Write;
+    let mut s = String::with_capacity(positions.len() * 32 + triangles.len() * 24);
+    for p in positions {
+        let _ = writeln!(s, "v {} {} {}", p.x, p.y, p.z);
+    }
+    for t in triangles {
+        let _ = writeln!(s, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    s.into_bytes()
 }

@@ -273,6 +273,13 @@ trait Reader {
     fn remaining(&self) -> usize;
     /// The fewest bytes one value of type `t` can take.
     fn min_bytes(&self, t: Scalar) -> usize;
+    /// Binary formats: the next `len` bytes (not yet consumed) and whether they are
+    /// big-endian; `None` for ASCII or when fewer bytes remain.
+    fn peek_raw(&self, _len: usize) -> Option<(&[u8], bool)> {
+        None
+    }
+    /// Consumes `len` bytes seen through [`Reader::peek_raw`].
+    fn skip(&mut self, _len: usize) {}
 }
 
 struct Binary<'a> {
@@ -301,6 +308,13 @@ impl Reader for Binary<'_> {
     }
     fn min_bytes(&self, t: Scalar) -> usize {
         t.size()
+    }
+    fn peek_raw(&self, len: usize) -> Option<(&[u8], bool)> {
+        let end = self.pos.checked_add(len)?;
+        Some((self.bytes.get(self.pos..end)?, self.big))
+    }
+    fn skip(&mut self, len: usize) {
+        self.pos += len;
     }
 }
 
@@ -444,6 +458,19 @@ fn read_body<R: Reader>(path: &Path, header: &Header, r: &mut R) -> Result<(Mesh
         if is_face {
             mesh.triangles.reserve(count);
         }
+        // Binary fast paths (one parallel pass, no per-element work beyond decoding):
+        // vertices of fixed-size scalars, and faces that are all triangles.
+        if is_vertex && fast_vertices(e, &layout, count, r, &mut mesh) {
+            continue;
+        }
+        if is_face && index_list == Some(0) && e.properties.len() == 1 {
+            let Property::List(ct, it) = e.properties[0].1 else {
+                unreachable!("index_list is a list")
+            };
+            if fast_triangles(ct, it, count, r, &mut mesh) {
+                continue;
+            }
+        }
         let n_props = e.properties.len();
         let mut values = vec![0.0f64; n_props];
         let mut color_ints = [false; 3];
@@ -523,6 +550,129 @@ fn read_body<R: Reader>(path: &Path, header: &Header, r: &mut R) -> Result<(Mesh
         return Err(MeshFileError::new(path, "the file has no vertex element"));
     }
     Ok((mesh, skipped))
+}
+
+/// Decodes a binary vertex element whose properties are all scalars in parallel; `false`
+/// (nothing consumed) when the element or format does not allow it.
+fn fast_vertices<R: Reader>(
+    e: &Element,
+    layout: &VertexLayout,
+    count: usize,
+    r: &mut R,
+    mesh: &mut Mesh,
+) -> bool {
+    use rayon::prelude::*;
+    let mut offsets = Vec::with_capacity(e.properties.len());
+    let mut stride = 0;
+    for (_, p) in &e.properties {
+        let Property::Scalar(t) = p else {
+            return false;
+        };
+        offsets.push((stride, *t));
+        stride += t.size();
+    }
+    let Some(len) = count.checked_mul(stride) else {
+        return false;
+    };
+    let Some((block, big)) = r.peek_raw(len) else {
+        return false;
+    };
+    if stride == 0 {
+        return false;
+    }
+    let get = |v: &[u8], slot: Option<usize>| -> f32 {
+        slot.map_or(0.0, |i| {
+            let (o, t) = offsets[i];
+            t.read(&v[o..], big) as f32
+        })
+    };
+    let has = |slots: &[Option<usize>]| slots.iter().all(Option::is_some);
+    let chunks = || block.par_chunks_exact(stride);
+    let [x, y, z] = layout.position;
+    chunks()
+        .map(|v| Vec3::new(get(v, x), get(v, y), get(v, z)))
+        .collect_into_vec(&mut mesh.positions);
+    if has(&layout.normal) {
+        let [x, y, z] = layout.normal;
+        chunks()
+            .map(|v| Vec3::new(get(v, x), get(v, y), get(v, z)))
+            .collect_into_vec(&mut mesh.normals);
+    }
+    if has(&layout.uv) {
+        let [u, w] = layout.uv;
+        chunks()
+            .map(|v| Vec2::new(get(v, u), get(v, w)))
+            .collect_into_vec(&mut mesh.uvs);
+    }
+    if has(&layout.color) {
+        let ints = layout
+            .color
+            .map(|s| s.is_some_and(|i| !offsets[i].1.is_float()));
+        chunks()
+            .map(|v| {
+                let mut c = [0.0f32; 3];
+                for k in 0..3 {
+                    let x = get(v, layout.color[k]);
+                    c[k] = if ints[k] {
+                        srgb_to_linear((x / 255.0).clamp(0.0, 1.0))
+                    } else {
+                        x
+                    };
+                }
+                Color::from_array(c)
+            })
+            .collect_into_vec(&mut mesh.colors);
+    }
+    r.skip(len);
+    true
+}
+
+/// Decodes a binary face element of only an index list in parallel, if every face is a
+/// triangle with valid indices; `false` (nothing consumed) otherwise, and the general
+/// reader then finds and reports what is different.
+fn fast_triangles<R: Reader>(
+    count_type: Scalar,
+    item: Scalar,
+    count: usize,
+    r: &mut R,
+    mesh: &mut Mesh,
+) -> bool {
+    use rayon::prelude::*;
+    let record = count_type.size() + 3 * item.size();
+    let Some(len) = count.checked_mul(record) else {
+        return false;
+    };
+    let Some((block, big)) = r.peek_raw(len) else {
+        return false;
+    };
+    // If record k starts with the count 3, record k + 1 starts `record` bytes later: so
+    // checking every count at its stride proves the layout.
+    let all_triangles = block
+        .par_chunks_exact(record)
+        .all(|f| count_type.read(f, big) == 3.0);
+    if !all_triangles {
+        return false;
+    }
+    let c = count_type.size();
+    let s = item.size();
+    let valid = |v: f64| v >= 0.0 && v < u32::MAX as f64 && v.fract() == 0.0;
+    let tris: Option<Vec<[u32; 3]>> = block
+        .par_chunks_exact(record)
+        .map(|f| {
+            let a = item.read(&f[c..], big);
+            let b = item.read(&f[c + s..], big);
+            let d = item.read(&f[c + 2 * s..], big);
+            (valid(a) && valid(b) && valid(d)).then_some([a as u32, b as u32, d as u32])
+        })
+        .collect();
+    match tris {
+        Some(t) => {
+            mesh.triangles = t;
+            r.skip(len);
+            true
+        }
+        None => false,
+    }
 }
 
 /// Writes a binary little-endian PLY of positions and triangles (for tests and the load
