@@ -1366,3 +1366,53 @@ fn load_speed_of_a_million_triangles() {
     report("GLB", &glb_path);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+// ---- `whitted render model.obj|ply|glb` ------------------------------------------------------
+
+#[test]
+fn render_command_takes_a_model_file_directly() {
+    let d = dir("cli");
+    let obj = write(&d, "octa.obj", octahedron_obj());
+    let ply = write(&d, "octa.ply", octahedron_ply_ascii());
+    let g = octahedron_gltf(None);
+    let glb_path = write(&d, "octa.glb", glb(&g.json, &g.bin));
+    let mut lit = Vec::new();
+    for model in [&obj, &ply, &glb_path] {
+        let out = d.join("out.png");
+        let _ = std::fs::remove_file(&out);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_whitted"))
+            .arg("render")
+            .arg(model)
+            .args(["--width", "40", "--height", "30", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{model:?}: {err}");
+        let img = image::open(&out).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (40, 30));
+        // Auto-framed: the model covers the centre, the background (0.05 grey, sRGB 63)
+        // the corners.
+        assert_eq!(img.get_pixel(0, 0).0, [63, 63, 63], "{model:?}");
+        let centre = img.get_pixel(20, 15).0;
+        assert_ne!(centre, [63, 63, 63], "{model:?}: the model is framed");
+        lit.push(img.pixels().filter(|p| p.0 != [63, 63, 63]).count());
+    }
+    // The same model, framed the same way from each format.
+    assert!(lit.iter().all(|&n| n == lit[0] && n > 100), "{lit:?}");
+
+    // A broken model: exit 2, the file named, no output written.
+    let bad = write(&d, "bad.obj", "v 0 0 0\nf 1 2 3\n");
+    let out = d.join("bad.png");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_whitted"))
+        .arg("render")
+        .arg(&bad)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("bad.obj:2:") && err.contains("out of range"), "{err}");
+    assert!(!out.exists());
+}

@@ -304,7 +304,7 @@ fn parse_corner(
     let mut key = [MISSING; 3];
     let counts = [n_v, n_vt, n_vn];
     let what = ["vertex", "texture coordinate", "normal"];
-    for (slot, part) in word.split('/').enumerate() {
+    for (slot, part) in word.as_bytes().split(|&b| b == b'/').enumerate() {
         if slot == 3 {
             return Err("more than 3 parts".into());
         }
@@ -314,7 +314,9 @@ fn parse_corner(
             }
             continue;
         }
-        let i = parse_index(part).ok_or_else(|| format!("`{part}` is not an integer"))?;
+        let i = parse_index(part).ok_or_else(|| {
+            format!("`{}` is not an integer", String::from_utf8_lossy(part))
+        })?;
         let count = counts[slot] as i64;
         // 1-based from the start, or negative: relative to the last one defined.
         let resolved = if i > 0 { i - 1 } else { count + i };
@@ -332,15 +334,14 @@ fn parse_corner(
 /// A decimal integer with an optional sign (what `i64::from_str` accepts), without its
 /// generic overhead; `None` on anything else or on overflow.
 #[inline]
-fn parse_index(w: &str) -> Option<i64> {
-    let b = w.as_bytes();
+fn parse_index(b: &[u8]) -> Option<i64> {
     let (neg, digits) = match b.first()? {
         b'-' => (true, &b[1..]),
         b'+' => (false, &b[1..]),
         _ => (false, b),
     };
     if digits.is_empty() || digits.len() > 18 {
-        return w.parse().ok();
+        return std::str::from_utf8(b).ok()?.parse().ok();
     }
     let mut n: i64 = 0;
     for &d in digits {

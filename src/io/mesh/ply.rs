@@ -83,7 +83,7 @@ impl Scalar {
     }
 
     /// Reads one value; precondition: `b.len() >= self.size()`.
-    #[inline]
+    #[inline(always)]
     fn read(self, b: &[u8], big: bool) -> f64 {
         macro_rules! get {
             ($t:ty, $n:expr) => {{
