@@ -583,14 +583,22 @@ fn octahedron_ply_binary(big: bool) -> Vec<u8> {
     .into_bytes();
     for p in &v {
         for c in p.to_array() {
-            out.extend_from_slice(&if big { c.to_be_bytes() } else { c.to_le_bytes() });
+            out.extend_from_slice(&if big {
+                c.to_be_bytes()
+            } else {
+                c.to_le_bytes()
+            });
         }
     }
     for t in &f {
         out.push(3);
         for &i in t {
             let i = i as i32;
-            out.extend_from_slice(&if big { i.to_be_bytes() } else { i.to_le_bytes() });
+            out.extend_from_slice(&if big {
+                i.to_be_bytes()
+            } else {
+                i.to_le_bytes()
+            });
         }
     }
     out
@@ -599,9 +607,12 @@ fn octahedron_ply_binary(big: bool) -> Vec<u8> {
 #[test]
 fn ply_binary_triangles_take_the_fast_path_and_still_check_every_index() {
     let d = dir("ply-fast");
-    let ascii = ply::load(&write(&d, "a.ply", octahedron_ply_ascii()), MeshOptions::default())
-        .unwrap()
-        .mesh;
+    let ascii = ply::load(
+        &write(&d, "a.ply", octahedron_ply_ascii()),
+        MeshOptions::default(),
+    )
+    .unwrap()
+    .mesh;
     let (_, f) = octahedron();
     for big in [false, true] {
         let bytes = octahedron_ply_binary(big);
@@ -614,7 +625,11 @@ fn ply_binary_triangles_take_the_fast_path_and_still_check_every_index() {
         let mut neg = bytes.clone();
         let at = neg.len() - 5 * 13 + 1 + 4;
         let v: i32 = -2;
-        neg[at..at + 4].copy_from_slice(&if big { v.to_be_bytes() } else { v.to_le_bytes() });
+        neg[at..at + 4].copy_from_slice(&if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        });
         let e = ply::load(&write(&d, "neg.ply", &neg), MeshOptions::default())
             .unwrap_err()
             .to_string();
@@ -625,20 +640,35 @@ fn ply_binary_triangles_take_the_fast_path_and_still_check_every_index() {
         // An index past the vertices is refused after parsing, naming the triangle.
         let mut far = bytes.clone();
         let v: i32 = 6;
-        far[at..at + 4].copy_from_slice(&if big { v.to_be_bytes() } else { v.to_le_bytes() });
+        far[at..at + 4].copy_from_slice(&if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        });
         let e = ply::load(&write(&d, "far.ply", &far), MeshOptions::default())
             .unwrap_err()
             .to_string();
-        assert!(e.contains("triangle 3 uses vertex 6") && e.contains("only 6"), "{e}");
+        assert!(
+            e.contains("triangle 3 uses vertex 6") && e.contains("only 6"),
+            "{e}"
+        );
         // A quad among triangles: the general reader, fan-triangulated.
         let mut quad = bytes.clone();
         let hdr = quad.len() - 8 * 13;
         quad.truncate(hdr);
-        let digit = quad.windows(14).position(|w| w == b"element face 8").unwrap() + 13;
+        let digit = quad
+            .windows(14)
+            .position(|w| w == b"element face 8")
+            .unwrap()
+            + 13;
         quad[digit] = b'1';
         quad.push(4);
         for i in [0i32, 2, 1, 3] {
-            quad.extend_from_slice(&if big { i.to_be_bytes() } else { i.to_le_bytes() });
+            quad.extend_from_slice(&if big {
+                i.to_be_bytes()
+            } else {
+                i.to_le_bytes()
+            });
         }
         let m = ply::load(&write(&d, "quad.ply", &quad), MeshOptions::default())
             .unwrap()
@@ -849,13 +879,19 @@ fn gltf_hostile_files_are_refused_with_the_reason() {
     // Repairs with warnings: 5 indices (one triangle and two left over), a NaN corner
     // on the second triangle's own vertex... here vertex 1, used by the first triangle
     // only; a texture file that does not exist.
-    let five = json.replacen(r#""count": 6, "type": "SCALAR""#, r#""count": 5, "type": "SCALAR""#, 1);
+    let five = json.replacen(
+        r#""count": 6, "type": "SCALAR""#,
+        r#""count": 5, "type": "SCALAR""#,
+        1,
+    );
     assert_ne!(five, json);
     let p = write(&d, "five.gltf", five);
     let a = gltf::load(&p, MeshOptions::default()).unwrap();
     assert_eq!(a.parts[0].mesh.triangle_count(), 1);
     assert!(
-        a.warnings.iter().any(|w| w.contains("five.gltf") && w.contains("has 5 indices") && w.contains("last 2")),
+        a.warnings.iter().any(|w| w.contains("five.gltf")
+            && w.contains("has 5 indices")
+            && w.contains("last 2")),
         "{:?}",
         a.warnings
     );
@@ -866,7 +902,9 @@ fn gltf_hostile_files_are_refused_with_the_reason() {
     let a = gltf::load(&p, MeshOptions::default()).unwrap();
     assert_eq!(a.parts[0].mesh.triangle_count(), 1);
     assert!(
-        a.warnings.iter().any(|w| w.contains("nan.gltf") && w.contains("skipped 1 face(s) with a NaN")),
+        a.warnings
+            .iter()
+            .any(|w| w.contains("nan.gltf") && w.contains("skipped 1 face(s) with a NaN")),
         "{:?}",
         a.warnings
     );
@@ -882,12 +920,17 @@ fn gltf_hostile_files_are_refused_with_the_reason() {
     let p = write(&d, "tex.gltf", tex);
     let a = gltf::load(&p, MeshOptions::default()).unwrap();
     assert!(
-        a.warnings.iter().any(|w| w.contains("no such.png") && w.contains("plain colour")),
+        a.warnings
+            .iter()
+            .any(|w| w.contains("no such.png") && w.contains("plain colour")),
         "{:?}",
         a.warnings
     );
     assert_eq!(a.parts[0].mesh.materials[0].pattern.texture, None);
-    assert_eq!(a.parts[0].mesh.materials[0].pattern.colors[0], Color::new(0.5, 0.25, 1.0));
+    assert_eq!(
+        a.parts[0].mesh.materials[0].pattern.colors[0],
+        Color::new(0.5, 0.25, 1.0)
+    );
 
     // A truncated GLB.
     let g = octahedron_gltf(None);
@@ -1038,7 +1081,10 @@ material = { color = [0.1, 0.2, 0.3] }
         blases.push(Arc::as_ptr(&i.blas));
         assert_eq!(i.blas.triangles.len(), 8);
     }
-    assert!(blases.iter().all(|&b| b == blases[0]), "instances must share one level");
+    assert!(
+        blases.iter().all(|&b| b == blases[0]),
+        "instances must share one level"
+    );
     let Shape::MeshInstance(first) = &scene.primitives[0].shape else {
         unreachable!()
     };
@@ -1052,7 +1098,11 @@ material = { color = [0.1, 0.2, 0.3] }
     assert!(close(scene.bounds().max, Vec3::new(4.0, 2.0, 2.0)));
     // Materials: gold for the mesh and the first instance (inherited), the inline one last.
     let gold = Color::new(1.0, 0.8, 0.2);
-    let color_of = |k: usize| scene.materials[scene.primitives[k].material as usize].pattern.colors[0];
+    let color_of = |k: usize| {
+        scene.materials[scene.primitives[k].material as usize]
+            .pattern
+            .colors[0]
+    };
     assert_eq!(color_of(0), gold);
     assert_eq!(color_of(1), gold);
     assert_eq!(color_of(2), Color::new(0.1, 0.2, 0.3));
@@ -1138,7 +1188,10 @@ fn instancing_costs_one_copy_and_renders_like_baked_copies() {
         let Shape::MeshInstance(i) = &p.shape else {
             panic!("expected instances")
         };
-        assert!(Arc::ptr_eq(&i.blas.mesh, &mesh), "the mesh itself, not a copy");
+        assert!(
+            Arc::ptr_eq(&i.blas.mesh, &mesh),
+            "the mesh itself, not a copy"
+        );
         if !levels.contains(&Arc::as_ptr(&i.blas)) {
             levels.push(Arc::as_ptr(&i.blas));
             level_bytes += i.blas.memory_bytes();
@@ -1413,6 +1466,9 @@ fn render_command_takes_a_model_file_directly() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("bad.obj:2:") && err.contains("out of range"), "{err}");
+    assert!(
+        err.contains("bad.obj:2:") && err.contains("out of range"),
+        "{err}"
+    );
     assert!(!out.exists());
 }

@@ -168,7 +168,9 @@ mod tests {
     fn a_group_holds_only_its_triangles() {
         let mesh = Arc::new(grid());
         // Only the odd triangles: a ray through the centre of an even one misses.
-        let odd: Vec<u32> = (0..mesh.triangle_count() as u32).filter(|i| i % 2 == 1).collect();
+        let odd: Vec<u32> = (0..mesh.triangle_count() as u32)
+            .filter(|i| i % 2 == 1)
+            .collect();
         let inst = MeshInstance::new(Arc::new(MeshBlas::new(mesh.clone(), odd)));
         let c = mesh.corners(0);
         let centre = (c[0] + c[1] + c[2]) / 3.0;

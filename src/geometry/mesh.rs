@@ -183,9 +183,13 @@ impl Mesh {
         }
         // In parallel (a million-triangle file checks in a few milliseconds); the first
         // bad face in file order is the one reported, as a sequential scan would.
-        let bad = self.triangles.par_iter().enumerate().find_first(|(face, tri)| {
-            tri.iter().any(|&i| i as usize >= n) || !renderable(&self.corners(*face))
-        });
+        let bad = self
+            .triangles
+            .par_iter()
+            .enumerate()
+            .find_first(|(face, tri)| {
+                tri.iter().any(|&i| i as usize >= n) || !renderable(&self.corners(*face))
+            });
         if let Some((face, tri)) = bad {
             if let Some(&index) = tri.iter().find(|&&i| i as usize >= n) {
                 return Err(MeshError::IndexOutOfRange {

@@ -34,7 +34,8 @@ pub fn run_load(args: LoadArgs) -> Result<u8, Failure> {
         let dir = match &args.keep {
             Some(d) => d.clone(),
             None => {
-                let d = std::env::temp_dir().join(format!("whitted-bench-load-{}", std::process::id()));
+                let d =
+                    std::env::temp_dir().join(format!("whitted-bench-load-{}", std::process::id()));
                 temp = Some(d.clone());
                 d
             }
@@ -114,9 +115,10 @@ fn time_files(files: &[PathBuf], repeat: u32) -> Result<u8, Failure> {
         times.sort();
         let best = times[0].as_secs_f64().max(1e-9);
         let median = times[times.len() / 2].as_secs_f64();
-        let name = path
-            .file_name()
-            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
         println!(
             "{:<28} {:>9.1} {:>11} {:>9.1} {:>9.1} {:>8.0} {:>10.2}",
             name,
@@ -137,7 +139,8 @@ mod tests {
 
     #[test]
     fn generated_files_load_with_the_asked_triangle_count() {
-        let dir = std::env::temp_dir().join(format!("whitted-bench-load-test-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("whitted-bench-load-test-{}", std::process::id()));
         let files = generate(&dir, 200).unwrap_or_else(|_| panic!("generate"));
         // 200 triangles → a 10 × 10 grid.
         for f in &files {

@@ -314,9 +314,8 @@ fn parse_corner(
             }
             continue;
         }
-        let i = parse_index(part).ok_or_else(|| {
-            format!("`{}` is not an integer", String::from_utf8_lossy(part))
-        })?;
+        let i = parse_index(part)
+            .ok_or_else(|| format!("`{}` is not an integer", String::from_utf8_lossy(part)))?;
         let count = counts[slot] as i64;
         // 1-based from the start, or negative: relative to the last one defined.
         let resolved = if i > 0 { i - 1 } else { count + i };
