@@ -124,26 +124,27 @@ fn place_meshes(
         let transform = obj.transform.filter(|t| !t.is_identity());
         if obj.shared {
             let levels = levels.entry(key).or_default();
-            let groups: Vec<(u32, Arc<MeshBlas>)> =
-                if obj.material.is_some() || obj.mesh.face_materials.is_empty() {
-                    let all = levels.whole.get_or_insert_with(|| {
-                        let all = (0..obj.mesh.triangles.len() as u32).collect();
-                        Arc::new(MeshBlas::new(obj.mesh.clone(), all))
-                    });
-                    vec![(obj.material.map_or(base, |m| m as u32), all.clone())]
-                } else {
-                    levels
-                        .by_material
-                        .get_or_insert_with(|| {
-                            material_groups(&obj.mesh)
-                                .into_iter()
-                                .map(|(m, tris)| (m, Arc::new(MeshBlas::new(obj.mesh.clone(), tris))))
-                                .collect()
-                        })
-                        .iter()
-                        .map(|(m, blas)| (base + m, blas.clone()))
-                        .collect()
-                };
+            let groups: Vec<(u32, Arc<MeshBlas>)> = if obj.material.is_some()
+                || obj.mesh.face_materials.is_empty()
+            {
+                let all = levels.whole.get_or_insert_with(|| {
+                    let all = (0..obj.mesh.triangles.len() as u32).collect();
+                    Arc::new(MeshBlas::new(obj.mesh.clone(), all))
+                });
+                vec![(obj.material.map_or(base, |m| m as u32), all.clone())]
+            } else {
+                levels
+                    .by_material
+                    .get_or_insert_with(|| {
+                        material_groups(&obj.mesh)
+                            .into_iter()
+                            .map(|(m, tris)| (m, Arc::new(MeshBlas::new(obj.mesh.clone(), tris))))
+                            .collect()
+                    })
+                    .iter()
+                    .map(|(m, blas)| (base + m, blas.clone()))
+                    .collect()
+            };
             for (material, blas) in groups {
                 if blas.triangles.is_empty() {
                     continue;

@@ -2,8 +2,8 @@
 //! loaded and built, rendered with a progress bar, and written atomically.
 
 mod bench;
-mod bench_rays;
 mod bench_load;
+mod bench_rays;
 mod cli;
 mod explain;
 mod view;
