@@ -393,6 +393,79 @@ f 1 2 4
 }
 
 #[test]
+fn mtl_illum_0_to_10_map_as_documented() {
+    // One material per illum model, all with the same values: Ka 0.3, Kd (0.6, 0.4, 0.2),
+    // Ks 0.5, Ns 40, Ni 1.4, Tf 0.7 and, for the see-through check, d 0.8.
+    let mut text = String::new();
+    for illum in 0..=10 {
+        text += &format!(
+            "newmtl m{illum}\nKa 0.3 0.3 0.3\nKd 0.6 0.4 0.2\nKs 0.5 0.5 0.5\nNs 40\nNi 1.4\nTf 0.7 0.7 0.7\nd 0.8\nillum {illum}\n"
+        );
+    }
+    let mut textures = whitted::io::mesh::TextureCache::default();
+    let mut warnings = Vec::new();
+    let mats = obj::parse_mtl(
+        Path::new("t.mtl"),
+        text.as_bytes(),
+        &mut textures,
+        &mut warnings,
+    );
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(mats.len(), 11);
+    // (ambient, diffuse, specular, reflection, transmission, ior) per illum.
+    let expect: [(f32, f32, f32, f32, f32, f32); 11] = [
+        (1.0, 0.0, 0.0, 0.0, 0.2, 1.0), // 0: flat colour; d still makes it see-through
+        (0.3, 1.0, 0.0, 0.0, 0.2, 1.0), // 1: diffuse only
+        (0.3, 1.0, 0.5, 0.0, 0.2, 1.0), // 2: Phong
+        (0.3, 1.0, 0.5, 0.5, 0.2, 1.0), // 3: + mirror (k_s = Ks)
+        (0.3, 1.0, 0.5, 0.5, 0.7, 1.4), // 4: + glass: k_t = Tf, refracting by Ni
+        (0.3, 1.0, 0.5, 0.5, 0.2, 1.0), // 5: as 3
+        (0.3, 1.0, 0.5, 0.5, 0.7, 1.4), // 6: as 4
+        (0.3, 1.0, 0.5, 0.5, 0.7, 1.4), // 7: as 4
+        (0.3, 1.0, 0.5, 0.5, 0.2, 1.0), // 8: as 3
+        (0.3, 1.0, 0.5, 0.5, 0.7, 1.4), // 9: as 4
+        (0.3, 1.0, 0.5, 0.0, 0.2, 1.0), // 10: read as 2
+    ];
+    for (illum, ((name, m), e)) in mats.iter().zip(expect).enumerate() {
+        assert_eq!(name, &format!("m{illum}"));
+        let got = (
+            m.ambient,
+            m.diffuse,
+            m.specular,
+            m.reflection,
+            m.transmission,
+            m.ior,
+        );
+        let close = |a: f32, b: f32| (a - b).abs() < 1e-6;
+        assert!(
+            close(got.0, e.0)
+                && close(got.1, e.1)
+                && close(got.2, e.2)
+                && close(got.3, e.3)
+                && close(got.4, e.4)
+                && close(got.5, e.5),
+            "illum {illum}: got {got:?}, expected {e:?}"
+        );
+        assert_eq!(
+            m.pattern.colors[0],
+            Color::new(0.6, 0.4, 0.2),
+            "illum {illum}"
+        );
+        assert_eq!(m.shininess, 40.0);
+    }
+    // Tr is the complement of d; without Tf, glass takes 1 - d.
+    let mats = obj::parse_mtl(
+        Path::new("t.mtl"),
+        b"newmtl a\nTr 0.25\nillum 2\nnewmtl b\nd 0.4\nillum 7\nNi 1.3\n",
+        &mut textures,
+        &mut warnings,
+    );
+    assert!((mats[0].1.transmission - 0.25).abs() < 1e-6);
+    assert!((mats[1].1.transmission - 0.6).abs() < 1e-6);
+    assert_eq!(mats[1].1.ior, 1.3);
+}
+
+#[test]
 fn obj_smooth_computes_normals_and_flat_drops_them() {
     let d = dir("smooth");
     let p = write(&d, "o.obj", octahedron_obj());
@@ -1355,6 +1428,33 @@ proptest! {
         let _ = obj::parse_obj(p, &bytes, &mut libs, &mut warnings);
         let text = words.join(" ");
         let _ = obj::parse_obj(p, text.as_bytes(), &mut libs, &mut warnings);
+    }
+
+    #[test]
+    fn mtl_never_panics_on_random_bytes(
+        bytes in proptest::collection::vec(any::<u8>(), 0..512),
+        words in proptest::collection::vec(
+            prop_oneof![
+                Just("newmtl".to_string()), Just("Kd".to_string()), Just("Tf".to_string()),
+                Just("illum".to_string()), Just("map_Kd".to_string()), Just("-s".to_string()),
+                Just("d".to_string()), Just("Tr".to_string()), Just("\n".to_string()),
+                any::<f32>().prop_map(|f| f.to_string()),
+                any::<i64>().prop_map(|i| i.to_string()),
+            ],
+            0..60,
+        ),
+    ) {
+        let mut textures = whitted::io::mesh::TextureCache::default();
+        let mut warnings = Vec::new();
+        let p = Path::new("fuzz.mtl");
+        let _ = obj::parse_mtl(p, &bytes, &mut textures, &mut warnings);
+        let text = words.join(" ");
+        for (_, m) in obj::parse_mtl(p, text.as_bytes(), &mut textures, &mut warnings) {
+            // Whatever the input, the mapped weights stay in range.
+            prop_assert!((0.0..=1.0).contains(&m.transmission), "{m:?}");
+            prop_assert!((0.0..=1.0).contains(&m.reflection), "{m:?}");
+            prop_assert!(m.ior > 0.0 && m.ior.is_finite(), "{m:?}");
+        }
     }
 
     #[test]
