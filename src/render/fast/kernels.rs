@@ -71,17 +71,30 @@ impl RayBatch {
         self.media.clear();
     }
 
+    /// Appends the rays of the lanes in `bits`, in lane order.
     #[inline(always)]
-    fn push(&mut self, o: Vec3, d: Vec3, weight: f32, pixel: u32, media: u32) {
-        self.ox.push(o.x);
-        self.oy.push(o.y);
-        self.oz.push(o.z);
-        self.dx.push(d.x);
-        self.dy.push(d.y);
-        self.dz.push(d.z);
-        self.weight.push(weight);
-        self.pixel.push(pixel);
-        self.media.push(media);
+    fn push_lanes<L: Lanes>(
+        &mut self,
+        bits: u32,
+        o: &V3<L>,
+        d: &V3<L>,
+        weight: &[f32; N],
+        pixel: &[u32; N],
+        media: &[u32; N],
+    ) {
+        // Each vector to memory once, not once per lane.
+        let ([ox, oy, oz], [dx, dy, dz]) = (o.to_arrays(), d.to_arrays());
+        for i in lanes_of(bits) {
+            self.ox.push(ox[i]);
+            self.oy.push(oy[i]);
+            self.oz.push(oz[i]);
+            self.dx.push(dx[i]);
+            self.dy.push(dy[i]);
+            self.dz.push(dz[i]);
+            self.weight.push(weight[i]);
+            self.pixel.push(pixel[i]);
+            self.media.push(media[i]);
+        }
     }
 
     /// Chunk `c` (lanes `16c..16c+16`), with lanes past the end repeating the first ray.
@@ -818,24 +831,35 @@ fn trace_chunk<L: Lanes>(
         tint: V3::splat(Vec3::ONE),
         uv: [glam::Vec2::ZERO; N],
     };
+    let mut mat = MaterialLanes {
+        color: zero3,
+        ambient: L::zero(),
+        diffuse: L::zero(),
+        specular: L::zero(),
+        shininess: L::zero(),
+        reflection: L::zero(),
+        transmission: L::zero(),
+        ior: L::splat(1.0),
+    };
+    let shaded = job.view == View::Shaded;
     let mut todo = hits.mask.bits();
-    let mut object = [0u32; N];
-    let mut mat_of = [u32::MAX; N];
     while todo != 0 {
         let k = hits.prim[todo.trailing_zeros() as usize];
+        // Branch-free over all lanes, so the compiler makes it one vector compare.
         let mut bits = 0u32;
-        for i in lanes_of(todo) {
-            if hits.prim[i] == k {
-                bits |= 1 << i;
-            }
+        for i in 0..N {
+            bits |= ((hits.prim[i] == k) as u32) << i;
         }
+        bits &= todo;
         todo &= !bits;
-        let prim = &scene.primitives[k as usize];
-        for i in lanes_of(bits) {
-            object[i] = prim.object;
-            mat_of[i] = prim.material;
+        let m = L::Mask::from_bits(bits);
+        surface_of(job, c, &hits, k, m, &mut s);
+        if shaded {
+            // Once per primitive (not per distinct material): the masks are disjoint, so
+            // a material shared by two primitives just merges twice.
+            let material = scene.primitives[k as usize].material;
+            merge_material(m, &scene.materials[material as usize], &s, &mut mat);
         }
-        surface_of(job, c, &hits, k, L::Mask::from_bits(bits), &mut s);
     }
 
     if job.view != View::Shaded {
@@ -853,34 +877,6 @@ fn trace_chunk<L: Lanes>(
         };
         deposit(out, c, hits.mask, color, set);
         return;
-    }
-
-    let mut mat = MaterialLanes {
-        color: zero3,
-        ambient: L::zero(),
-        diffuse: L::zero(),
-        specular: L::zero(),
-        shininess: L::zero(),
-        reflection: L::zero(),
-        transmission: L::zero(),
-        ior: L::splat(1.0),
-    };
-    let mut todo = hits.mask.bits();
-    while todo != 0 {
-        let mi = mat_of[todo.trailing_zeros() as usize];
-        let mut bits = 0u32;
-        for i in lanes_of(todo) {
-            if mat_of[i] == mi {
-                bits |= 1 << i;
-            }
-        }
-        todo &= !bits;
-        merge_material(
-            L::Mask::from_bits(bits),
-            &scene.materials[mi as usize],
-            &s,
-            &mut mat,
-        );
     }
 
     let zero = L::zero();
@@ -951,7 +947,6 @@ fn trace_chunk<L: Lanes>(
     let max_depth = settings.max_depth;
     let mut k_r = mat.reflection;
     let transparent = hit & mat.transmission.gt(zero);
-    let weight = c.weight.to_array();
     if transparent.any() {
         let mut eta = [1.0f32; N];
         let mut inner = [0u32; N];
@@ -959,7 +954,8 @@ fn trace_chunk<L: Lanes>(
         let ent = entering.bits();
         for i in lanes_of(transparent.bits()) {
             let stack = media[c.media[i] as usize];
-            let (n1, n2, next_stack) = stack.cross(object[i], ior[i], ent >> i & 1 != 0);
+            let object = scene.primitives[hits.prim[i] as usize].object;
+            let (n1, n2, next_stack) = stack.cross(object, ior[i], ent >> i & 1 != 0);
             eta[i] = n1 / n2;
             inner[i] = if next_stack == stack {
                 c.media[i]
@@ -978,12 +974,9 @@ fn trace_chunk<L: Lanes>(
         if through.any() && depth < max_depth {
             let dir = (d.scale(eta) + nrm.scale(eta * cos_i - k.sqrt())).normalize();
             let origin = offset_origin(s.point, -n_geo, spawn_scale);
-            let kt = mat.transmission.to_array();
-            for i in lanes_of(through.bits()) {
-                stats.refracted += 1;
-                let w = weight[i] * kt[i];
-                next.push(origin.lane(i), dir.lane(i), w, c.pixel[i], inner[i]);
-            }
+            let w = (c.weight * mat.transmission).to_array();
+            stats.refracted += through.bits().count_ones() as u64;
+            next.push_lanes(through.bits(), &origin, &dir, &w, &c.pixel, &inner);
         }
         k_r = L::select(tir, k_r + mat.transmission, k_r);
     }
@@ -996,17 +989,9 @@ fn trace_chunk<L: Lanes>(
         }
         let dir = reflect(d, n_shade);
         let dir = V3::select(dir.dot(n_geo).le(zero), reflect(d, n_geo), dir);
-        let kr = k_r.to_array();
-        for i in lanes_of(mirror.bits()) {
-            stats.reflected += 1;
-            next.push(
-                p_out.lane(i),
-                dir.lane(i),
-                weight[i] * kr[i],
-                c.pixel[i],
-                c.media[i],
-            );
-        }
+        let w = (c.weight * k_r).to_array();
+        stats.reflected += mirror.bits().count_ones() as u64;
+        next.push_lanes(mirror.bits(), &p_out, &dir, &w, &c.pixel, &c.media);
     }
 }
 
