@@ -17,10 +17,11 @@
 
 mod build;
 pub mod lanes;
+mod packet;
 mod traverse;
 mod triangles;
 
-pub use triangles::{Hit, TriangleBvh, TriangleRay};
+pub use triangles::{Hit, TraceOptions, TriangleBvh, TriangleRay};
 
 use super::TraversalStats;
 use crate::math::{Aabb, Ray, Vec3};

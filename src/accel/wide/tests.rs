@@ -3,6 +3,11 @@
 use super::*;
 use crate::math::Rng;
 
+const PORTABLE: TraceOptions = TraceOptions {
+    portable: true,
+    packets: false,
+};
+
 fn point(rng: &mut Rng, half: f32) -> Vec3 {
     Vec3::new(
         (rng.next_f32() * 2.0 - 1.0) * half,
@@ -98,10 +103,10 @@ fn triangle_bvh_finds_the_brute_force_hits() {
         let mut any = vec![false; rays.len()];
         let mut hits_p = hits.clone();
         let mut any_p = any.clone();
-        bvh.closest_batch(&rays, &mut hits, false);
-        bvh.any_batch(&rays, &mut any, false);
-        bvh.closest_batch(&rays, &mut hits_p, true);
-        bvh.any_batch(&rays, &mut any_p, true);
+        bvh.closest_batch(&rays, &mut hits, TraceOptions::default());
+        bvh.any_batch(&rays, &mut any, TraceOptions::default());
+        bvh.closest_batch(&rays, &mut hits_p, PORTABLE);
+        bvh.any_batch(&rays, &mut any_p, PORTABLE);
         let (mut agree, mut hit, mut lanes_differ) = (0, 0, 0);
         for (k, r) in rays.iter().enumerate() {
             let want = brute(&tris, r);
@@ -192,7 +197,7 @@ fn empty_and_non_finite_inputs_are_harmless() {
         t_max: f32::INFINITY,
     };
     let mut h = [Hit { t: 0.0, prim: 0 }];
-    bvh.closest_batch(&[r], &mut h, false);
+    bvh.closest_batch(&[r], &mut h, TraceOptions::default());
     assert_eq!(h[0], Hit::MISS);
     let nan = [
         [Vec3::NAN, Vec3::X, Vec3::Y],
@@ -203,7 +208,7 @@ fn empty_and_non_finite_inputs_are_harmless() {
         ],
     ];
     let bvh = TriangleBvh::build(&nan);
-    bvh.closest_batch(&[r], &mut h, false);
+    bvh.closest_batch(&[r], &mut h, TraceOptions::default());
     assert_eq!(h[0].prim, 1);
     assert!((h[0].t - 1.0).abs() < 1e-6);
     let w = WideBvh::build(&[]);
@@ -226,12 +231,16 @@ fn hand_placed_triangle_is_hit_at_the_right_t() {
         t_max: f32::INFINITY,
     };
     let mut h = [Hit::MISS];
-    bvh.closest_batch(&[r], &mut h, false);
+    bvh.closest_batch(&[r], &mut h, TraceOptions::default());
     assert_eq!(h[0].prim, 0);
     assert!((h[0].t - 3f32.sqrt() / 3.0).abs() < 1e-6, "{}", h[0].t);
     // t_max before the plane, and t_min past it: no hit.
     for (t_min, t_max) in [(0.0, 0.5), (0.6, 9.0)] {
-        bvh.closest_batch(&[TriangleRay { t_min, t_max, ..r }], &mut h, false);
+        bvh.closest_batch(
+            &[TriangleRay { t_min, t_max, ..r }],
+            &mut h,
+            TraceOptions::default(),
+        );
         assert_eq!(h[0], Hit::MISS);
     }
 }
@@ -256,4 +265,55 @@ fn wide_bvh_portable_and_simd_agree_on_generic_items() {
         assert_eq!(ta, tb);
         assert!(a.primitive_tests.abs_diff(b.primitive_tests) <= 8);
     }
+}
+
+/// Camera-like rays: one origin, directions through a small grid, in rows.
+fn camera_rays(origin: Vec3, side: usize) -> Vec<TriangleRay> {
+    let fwd = (Vec3::ZERO - origin).normalize();
+    let right = fwd.cross(Vec3::Y).normalize();
+    let up = right.cross(fwd);
+    (0..side * side)
+        .map(|k| {
+            let (x, y) = ((k % side) as f32, (k / side) as f32);
+            // 1/600 of a radian apart, as neighbouring pixels of a 40° view 1024 wide are.
+            let s = 1.0 / 600.0;
+            let h = 0.5 * side as f32 * s;
+            let dir = (fwd + right * (x * s - h) + up * (h - y * s)).normalize();
+            TriangleRay {
+                origin,
+                dir,
+                t_min: 0.0,
+                t_max: f32::INFINITY,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn packets_find_the_single_ray_hits_with_less_node_work() {
+    let tris = soup(21, 4000);
+    let bvh = TriangleBvh::build(&tris);
+    let rays = camera_rays(Vec3::new(0.5, 0.8, 3.0), 64);
+    let o: Vec<Vec3> = rays[..16].iter().map(|r| r.origin).collect();
+    let d: Vec<Vec3> = rays[..16].iter().map(|r| r.dir).collect();
+    assert!(super::packet::packet_bounds(Portable, &o, &d, 0.0, 1e-3).is_some());
+    let mut packed = vec![Hit::MISS; rays.len()];
+    let mut any = vec![false; rays.len()];
+    bvh.closest_batch(&rays, &mut packed, false);
+    bvh.any_batch(&rays, &mut any, TraceOptions::default());
+    let (mut hits, mut single) = (0, TraversalStats::default());
+    for (k, r) in rays.iter().enumerate() {
+        let one = bvh.closest_one(Portable, r, &mut single);
+        assert_eq!(one.prim, packed[k].prim, "ray {k}");
+        assert_eq!(any[k], one.prim != u32::MAX, "ray {k}");
+        hits += (one.prim != u32::MAX) as usize;
+    }
+    assert!(hits > rays.len() / 4, "{hits}");
+    let (work, _) = bvh.count_work(&rays, packets);
+    assert!(
+        work.nodes * 2 < single.nodes,
+        "packets: {} node visits, single rays: {}",
+        work.nodes,
+        single.nodes
+    );
 }

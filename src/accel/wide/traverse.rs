@@ -9,7 +9,8 @@ use std::mem::MaybeUninit;
 
 /// `1 + 2·γ(3)` (Pharr, Jakob, Humphreys, *PBRT* 3rd ed., §3.9.2): scaling the slab test's
 /// exit distance by this makes it conservative under float rounding.
-const ROBUST: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+pub(super) const ROBUST: f32 =
+    1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
 /// A ray prepared for node tests: origin and reciprocal direction in all lanes, and for
 /// each axis which box row is the near plane (by the direction's sign), so the test needs
@@ -20,6 +21,12 @@ pub(super) struct RayLanes<L: Lanes> {
     inv: [L::F; 3],
     near: [usize; 3],
     pub t_min: f32,
+}
+
+/// A node test: which of a node's eight children to enter, and lower bounds of their
+/// entry distances (for the nearest-first order and for culling behind a hit).
+pub(super) trait NodeTest<L: Lanes> {
+    fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]);
 }
 
 impl<L: Lanes> RayLanes<L> {
@@ -38,7 +45,9 @@ impl<L: Lanes> RayLanes<L> {
             t_min,
         }
     }
+}
 
+impl<L: Lanes> NodeTest<L> for RayLanes<L> {
     /// Slab test of the eight children: the mask of those entered within
     /// `[t_min, t_max]`, and their entry distances.
     #[inline(always)]
@@ -71,10 +80,10 @@ type Stack = [MaybeUninit<(u32, f32)>; STACK];
 
 /// Closest hit: `leaf(index, &mut t_max)` tests one leaf's items and narrows `t_max`.
 #[inline(always)]
-pub(super) fn closest_core<L: Lanes, F: FnMut(u32, &mut f32)>(
+pub(super) fn closest_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32, &mut f32)>(
     l: L,
     nodes: &[Node8],
-    ray: &RayLanes<L>,
+    ray: &T,
     t_max: &mut f32,
     visited: &mut u64,
     mut leaf: F,
@@ -140,10 +149,10 @@ pub(super) fn closest_core<L: Lanes, F: FnMut(u32, &mut f32)>(
 
 /// Any hit: `leaf(index)` is true when one of the leaf's items blocks the ray.
 #[inline(always)]
-pub(super) fn any_core<L: Lanes, F: FnMut(u32) -> bool>(
+pub(super) fn any_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
     l: L,
     nodes: &[Node8],
-    ray: &RayLanes<L>,
+    ray: &T,
     t_max: f32,
     visited: &mut u64,
     mut leaf: F,

@@ -4,8 +4,9 @@
 //! until some lane passes the edge tests.
 
 use super::lanes::{Lanes, Portable};
+use super::packet::{PACKET, packet_bounds, ray_enters};
 use super::traverse::{RayLanes, any_core, closest_core};
-use super::{MAX_LEAF, Node8, build};
+use super::{MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
 use crate::math::{Aabb, Vec3};
 use rayon::prelude::*;
@@ -47,12 +48,25 @@ impl Hit {
     };
 }
 
+/// How [`TriangleBvh`]'s batch queries trace.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TraceOptions {
+    /// The portable lanes even where AVX2 is available.
+    pub portable: bool,
+    /// Runs of [`PACKET`] coherent rays as packets (see `packet.rs`); others one by one.
+    pub packets: bool,
+}
+
 /// A wide BVH over triangles, with their data in its leaves.
 #[derive(Clone, Debug)]
 pub struct TriangleBvh {
     nodes: Vec<Node8>,
     blocks: Vec<TriBlock>,
+    /// Each leaf's padded box (`min x, max x, min y, …`), for the packets' per-ray test.
+    leaf_bounds: Vec<[f32; 6]>,
     triangles: usize,
+    /// Origins closer than this count as one for a packet (1e-3 of the scene's size).
+    origin_tolerance: f32,
 }
 
 impl TriangleBvh {
@@ -95,10 +109,31 @@ impl TriangleBvh {
                 b
             })
             .collect();
+        let leaf_bounds = c
+            .leaves
+            .iter()
+            .map(|&(first, count)| {
+                let b = c.items[first as usize..(first + count) as usize]
+                    .iter()
+                    .fold(Aabb::EMPTY, |b, &i| b.union(bounds[i as usize]))
+                    .padded();
+                [b.min.x, b.max.x, b.min.y, b.max.y, b.min.z, b.max.z]
+            })
+            .collect();
+        let all = bounds
+            .iter()
+            .filter(|b| b.is_finite())
+            .fold(Aabb::EMPTY, |a, b| a.union(*b));
         Self {
             nodes: c.nodes,
             blocks,
+            leaf_bounds,
             triangles: triangles.len(),
+            origin_tolerance: if all.is_empty() {
+                0.0
+            } else {
+                1e-3 * all.extent().length()
+            },
         }
     }
 
@@ -106,6 +141,7 @@ impl TriangleBvh {
     pub fn memory_bytes(&self) -> usize {
         self.nodes.len() * std::mem::size_of::<Node8>()
             + self.blocks.len() * std::mem::size_of::<TriBlock>()
+            + self.leaf_bounds.len() * 24
     }
 
     pub fn node_count(&self) -> usize {
@@ -130,88 +166,259 @@ impl TriangleBvh {
     }
 
     /// Closest hits of `rays` into `out` (same length), in parallel over rayon's pool.
-    pub fn closest_batch(&self, rays: &[TriangleRay], out: &mut [Hit], portable: bool) {
+    pub fn closest_batch(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one hit per ray");
         const CHUNK: usize = 1024;
         rays.par_chunks(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
-            .for_each(|(r, o)| self.closest_chunk(r, o, portable));
+            .for_each(|(r, o)| self.closest_chunk(r, o, opts));
     }
 
     /// Any-hit answers of `rays` into `out`, in parallel.
-    pub fn any_batch(&self, rays: &[TriangleRay], out: &mut [bool], portable: bool) {
+    pub fn any_batch(&self, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
         const CHUNK: usize = 1024;
         rays.par_chunks(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
-            .for_each(|(r, o)| self.any_chunk(r, o, portable));
+            .for_each(|(r, o)| self.any_chunk(r, o, opts));
     }
 
     /// Closest hits on the calling thread.
-    pub fn closest_chunk(&self, rays: &[TriangleRay], out: &mut [Hit], portable: bool) {
+    pub fn closest_chunk(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
         #[cfg(target_arch = "x86_64")]
-        if !portable && let Some(l) = super::lanes::Avx2::detect() {
+        if !opts.portable
+            && let Some(l) = super::lanes::Avx2::detect()
+        {
             // SAFETY: `detect` found AVX2 and FMA, the features `closest_avx2` is built for.
-            unsafe { self.closest_avx2(l, rays, out) };
+            unsafe { self.closest_avx2(l, rays, out, opts.packets) };
             return;
         }
-        let _ = portable;
-        self.closest_lanes(Portable, rays, out);
+        self.closest_lanes(Portable, rays, out, opts.packets);
     }
 
     /// Any-hit answers on the calling thread.
-    pub fn any_chunk(&self, rays: &[TriangleRay], out: &mut [bool], portable: bool) {
+    pub fn any_chunk(&self, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
         #[cfg(target_arch = "x86_64")]
-        if !portable && let Some(l) = super::lanes::Avx2::detect() {
+        if !opts.portable
+            && let Some(l) = super::lanes::Avx2::detect()
+        {
             // SAFETY: `detect` found AVX2 and FMA, the features `any_avx2` is built for.
-            unsafe { self.any_avx2(l, rays, out) };
+            unsafe { self.any_avx2(l, rays, out, opts.packets) };
             return;
         }
-        let _ = portable;
-        self.any_lanes(Portable, rays, out);
+        self.any_lanes(Portable, rays, out, opts.packets);
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn closest_avx2(&self, l: super::lanes::Avx2, rays: &[TriangleRay], out: &mut [Hit]) {
-        self.closest_lanes(l, rays, out);
+    fn closest_avx2(
+        &self,
+        l: super::lanes::Avx2,
+        rays: &[TriangleRay],
+        out: &mut [Hit],
+        packets: bool,
+    ) {
+        self.closest_lanes(l, rays, out, packets);
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn any_avx2(&self, l: super::lanes::Avx2, rays: &[TriangleRay], out: &mut [bool]) {
-        self.any_lanes(l, rays, out);
+    fn any_avx2(
+        &self,
+        l: super::lanes::Avx2,
+        rays: &[TriangleRay],
+        out: &mut [bool],
+        packets: bool,
+    ) {
+        self.any_lanes(l, rays, out, packets);
     }
 
     /// Nodes visited and leaf blocks tested by `rays` (closest hit, then any hit), on
-    /// the portable lanes: the work per ray, which does not depend on timing noise.
-    pub fn count_work(&self, rays: &[TriangleRay]) -> (TraversalStats, TraversalStats) {
+    /// the portable lanes, in packets where the rays allow as the batches do: the work,
+    /// which does not depend on timing noise. A packet's node visit counts once.
+    pub fn count_work(
+        &self,
+        rays: &[TriangleRay],
+        opts: TraceOptions,
+    ) -> (TraversalStats, TraversalStats) {
         let (mut c, mut a) = (TraversalStats::default(), TraversalStats::default());
-        for ray in rays {
-            self.closest_one(Portable, ray, &mut c);
-            self.any_one(Portable, ray, &mut a);
+        let mut hits = [Hit::MISS; PACKET];
+        let mut any = [false; PACKET];
+        for rays in rays.chunks(PACKET) {
+            let n = rays.len();
+            if !(opts.packets && self.closest_packet(Portable, rays, &mut hits[..n], &mut c)) {
+                for ray in rays {
+                    self.closest_one(Portable, ray, &mut c);
+                }
+            }
+            if !(opts.packets && self.any_packet(Portable, rays, &mut any[..n], &mut a)) {
+                for ray in rays {
+                    self.any_one(Portable, ray, &mut a);
+                }
+            }
         }
         (c, a)
     }
 
     #[inline(always)]
-    fn closest_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [Hit]) {
+    fn closest_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [Hit], packets: bool) {
         let mut unused = TraversalStats::default();
-        for (ray, hit) in rays.iter().zip(out.iter_mut()) {
-            *hit = self.closest_one(l, ray, &mut unused);
+        for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
+            if !(packets && self.closest_packet(l, rays, out, &mut unused)) {
+                for (ray, hit) in rays.iter().zip(out.iter_mut()) {
+                    *hit = self.closest_one(l, ray, &mut unused);
+                }
+            }
         }
     }
 
     #[inline(always)]
-    fn any_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [bool]) {
+    fn any_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [bool], packets: bool) {
         let mut unused = TraversalStats::default();
-        for (ray, o) in rays.iter().zip(out.iter_mut()) {
-            *o = self.any_one(l, ray, &mut unused);
+        for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
+            if !(packets && self.any_packet(l, rays, out, &mut unused)) {
+                for (ray, o) in rays.iter().zip(out.iter_mut()) {
+                    *o = self.any_one(l, ray, &mut unused);
+                }
+            }
         }
     }
 
+    /// Traces `rays` (at most [`PACKET`]) as one packet if they are coherent, and says
+    /// whether it did.
     #[inline(always)]
-    fn closest_one<L: Lanes>(&self, l: L, ray: &TriangleRay, stats: &mut TraversalStats) -> Hit {
+    fn closest_packet<L: Lanes>(
+        &self,
+        l: L,
+        rays: &[TriangleRay],
+        out: &mut [Hit],
+        stats: &mut TraversalStats,
+    ) -> bool {
+        let Some(p) = self.packet(l, rays) else {
+            return false;
+        };
+        let n = rays.len();
+        let mut o = [Vec3::ZERO; PACKET];
+        let mut inv = [Vec3::ZERO; PACKET];
+        let mut t_max = [0.0f32; PACKET];
+        for k in 0..n {
+            o[k] = rays[k].origin;
+            inv[k] = safe_recip(rays[k].dir);
+            t_max[k] = rays[k].t_max;
+            out[k] = Hit::MISS;
+        }
+        let mut packet_max = t_max[..n].iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
+        let blocks = &self.blocks;
+        let bounds = &self.leaf_bounds;
+        let tests = &mut stats.primitive_tests;
+        closest_core(
+            l,
+            &self.nodes,
+            &p,
+            &mut packet_max,
+            &mut stats.nodes,
+            |leaf, pm| {
+                let (b, lb) = (&blocks[leaf as usize], &bounds[leaf as usize]);
+                let mut m = f32::NEG_INFINITY;
+                for k in 0..n {
+                    let ray = &rays[k];
+                    if ray_enters(lb, o[k], inv[k], ray.t_min, t_max[k]) {
+                        *tests += 1;
+                        let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
+                        let (mut mask, t) = block_hits(l, b, &r, t_max[k]);
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            if t[i] < t_max[k] {
+                                t_max[k] = t[i];
+                                out[k] = Hit {
+                                    t: t[i],
+                                    prim: b.ids[i],
+                                };
+                            }
+                        }
+                    }
+                    m = m.max(t_max[k]);
+                }
+                *pm = m;
+            },
+        );
+        true
+    }
+
+    /// Any-hit answers for a coherent packet, as [`Self::closest_packet`].
+    #[inline(always)]
+    fn any_packet<L: Lanes>(
+        &self,
+        l: L,
+        rays: &[TriangleRay],
+        out: &mut [bool],
+        stats: &mut TraversalStats,
+    ) -> bool {
+        let Some(p) = self.packet(l, rays) else {
+            return false;
+        };
+        let n = rays.len();
+        let mut inv = [Vec3::ZERO; PACKET];
+        for k in 0..n {
+            inv[k] = safe_recip(rays[k].dir);
+            out[k] = false;
+        }
+        let packet_max = rays.iter().fold(f32::NEG_INFINITY, |a, r| a.max(r.t_max));
+        let mut left = n;
+        let blocks = &self.blocks;
+        let bounds = &self.leaf_bounds;
+        let tests = &mut stats.primitive_tests;
+        any_core(l, &self.nodes, &p, packet_max, &mut stats.nodes, |leaf| {
+            let (b, lb) = (&blocks[leaf as usize], &bounds[leaf as usize]);
+            for k in 0..n {
+                let ray = &rays[k];
+                if !out[k] && ray_enters(lb, ray.origin, inv[k], ray.t_min, ray.t_max) {
+                    *tests += 1;
+                    let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
+                    if block_hits(l, b, &r, ray.t_max).0 != 0 {
+                        out[k] = true;
+                        left -= 1;
+                    }
+                }
+            }
+            left == 0
+        });
+        true
+    }
+
+    /// The packet test for `rays`, if they are coherent and all have a valid extent.
+    #[inline(always)]
+    fn packet<L: Lanes>(
+        &self,
+        l: L,
+        rays: &[TriangleRay],
+    ) -> Option<super::packet::PacketLanes<L>> {
+        if rays.len() < 4 || self.blocks.is_empty() {
+            return None;
+        }
+        let mut origins = [Vec3::ZERO; PACKET];
+        let mut dirs = [Vec3::ZERO; PACKET];
+        let mut t_min = f32::INFINITY;
+        for (k, r) in rays.iter().enumerate() {
+            if r.t_min.partial_cmp(&r.t_max) != Some(std::cmp::Ordering::Less) {
+                return None;
+            }
+            origins[k] = r.origin;
+            dirs[k] = r.dir;
+            t_min = t_min.min(r.t_min);
+        }
+        let n = rays.len();
+        packet_bounds(l, &origins[..n], &dirs[..n], t_min, self.origin_tolerance)
+    }
+
+    #[inline(always)]
+    pub(super) fn closest_one<L: Lanes>(
+        &self,
+        l: L,
+        ray: &TriangleRay,
+        stats: &mut TraversalStats,
+    ) -> Hit {
         let mut best = Hit::MISS;
         if self.blocks.is_empty()
             || ray.t_min.partial_cmp(&ray.t_max) != Some(std::cmp::Ordering::Less)

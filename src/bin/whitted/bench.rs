@@ -17,7 +17,10 @@ use whitted::scene::Scene;
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     #[command(subcommand)]
-    pub command: BenchCommand,
+    pub command: Option<BenchCommand>,
+    /// Without a subcommand: the accelerator tables (`crate::bench_accel`).
+    #[command(flatten)]
+    pub table: crate::bench_accel::TableArgs,
 }
 
 #[derive(Subcommand, Debug)]
@@ -84,9 +87,10 @@ pub fn orbit(camera: &CameraDesc, degrees: f32) -> CameraDesc {
 
 pub fn run_bench(args: BenchArgs) -> Result<u8, Failure> {
     match args.command {
-        BenchCommand::Frames(a) => run_frames(a),
-        BenchCommand::Rays(a) => crate::bench_rays::run_rays(a),
-        BenchCommand::Load(a) => crate::bench_load::run_load(a),
+        Some(BenchCommand::Frames(a)) => run_frames(a),
+        Some(BenchCommand::Rays(a)) => crate::bench_rays::run_rays(a),
+        Some(BenchCommand::Load(a)) => crate::bench_load::run_load(a),
+        None => crate::bench_accel::run_table(args.table),
     }
 }
 

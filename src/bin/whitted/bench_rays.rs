@@ -11,7 +11,7 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use whitted::accel::TriangleBvh;
-use whitted::accel::wide::{Hit, TriangleRay};
+use whitted::accel::wide::{Hit, TraceOptions, TriangleRay};
 use whitted::io::mesh::{MeshFormat, obj, ply};
 use whitted::math::Vec3;
 
@@ -35,6 +35,10 @@ pub struct RaysArgs {
     /// Use the portable lanes even where AVX2 is available.
     #[arg(long)]
     pub portable: bool,
+    /// Trace runs of 16 coherent rays as packets (interval-arithmetic node tests). Off by
+    /// default: slower than single rays on the comparator's camera rays (ARCHITECTURE.md).
+    #[arg(long)]
+    pub packets: bool,
 }
 
 pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
@@ -79,13 +83,15 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
         },
     );
 
+    let opts = TraceOptions {
+        portable: args.portable,
+        packets: args.packets,
+    };
     // The work per ray, counted on a sample (deterministic, unlike the timings).
-    let sample: Vec<TriangleRay> = rays
-        .iter()
-        .step_by(rays.len().div_ceil(65536).max(1))
-        .copied()
-        .collect();
-    let (c, a) = pool.install(|| bvh.count_work(&sample));
+    // Runs of 16 neighbouring rays, so that packets form as in the timed passes.
+    let step = rays.len().div_ceil(65536).max(1);
+    let sample: Vec<TriangleRay> = rays.chunks(16).step_by(step).flatten().copied().collect();
+    let (c, a) = pool.install(|| bvh.count_work(&sample, opts));
     let per = |n: u64| n as f64 / sample.len().max(1) as f64;
     println!(
         "per ray ({} sampled): closest-hit {:.2} nodes, {:.2} leaf blocks of 8; any-hit {:.2} nodes, {:.2} leaf blocks",
@@ -100,7 +106,7 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     let mut times = Vec::new();
     for rep in 0..=args.reps {
         let start = Instant::now();
-        pool.install(|| bvh.closest_batch(&rays, &mut hits, args.portable));
+        pool.install(|| bvh.closest_batch(&rays, &mut hits, opts));
         if rep > 0 {
             times.push(start.elapsed());
         }
@@ -118,7 +124,7 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     let mut times = Vec::new();
     for rep in 0..=args.reps {
         let start = Instant::now();
-        pool.install(|| bvh.any_batch(&rays, &mut blocked, args.portable));
+        pool.install(|| bvh.any_batch(&rays, &mut blocked, opts));
         if rep > 0 {
             times.push(start.elapsed());
         }

@@ -2,6 +2,7 @@
 //! loaded and built, rendered with a progress bar, and written atomically.
 
 mod bench;
+mod bench_accel;
 mod bench_load;
 mod bench_rays;
 mod cli;
