@@ -299,8 +299,12 @@ fn packets_find_the_single_ray_hits_with_less_node_work() {
     assert!(super::packet::packet_bounds(Portable, &o, &d, 0.0, 1e-3).is_some());
     let mut packed = vec![Hit::MISS; rays.len()];
     let mut any = vec![false; rays.len()];
-    bvh.closest_batch(&rays, &mut packed, false);
-    bvh.any_batch(&rays, &mut any, TraceOptions::default());
+    let packets = TraceOptions {
+        packets: true,
+        ..TraceOptions::default()
+    };
+    bvh.closest_batch(&rays, &mut packed, packets);
+    bvh.any_batch(&rays, &mut any, packets);
     let (mut hits, mut single) = (0, TraversalStats::default());
     for (k, r) in rays.iter().enumerate() {
         let one = bvh.closest_one(Portable, r, &mut single);
