@@ -621,3 +621,163 @@ fn beer_lambert_transmittance_through_an_absorbing_slab() {
         "{c}"
     );
 }
+
+// ---------------------------------------------------------------------------------------
+// The scene file: every new key read, checked and located; unknown keys still rejected
+
+fn parse(text: &str) -> Result<SceneDesc, String> {
+    parse_scene(text, std::path::Path::new("t.toml")).map_err(|e| e.to_string())
+}
+
+#[test]
+fn distribution_keys_parse_into_the_scene() {
+    let d = parse(
+        r#"
+[render]
+samples = "adaptive"
+adaptive = { threshold = 0.2, max_depth = 2 }
+transparent_shadows = true
+[camera]
+position = [0, 0, -5]
+look_at = [0, 0, 0]
+aperture = 0.1
+focus_on = [1, 2, 3]
+shutter = [0.5, 1.5]
+motion = { translate = [1, 0, 0] }
+[[lights]]
+type = "spot"
+position = [0, 5, 0]
+look_at = [0, 0, 0]
+angle = 40
+[[lights]]
+type = "directional"
+direction = [0, -1, 0]
+[[lights]]
+type = "area"
+shape = "disk"
+position = [0, 4, 0]
+normal = [0, -1, 0]
+radius = 0.5
+samples = 9
+[[objects]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = { transmission = 1, ior = 1.5, fresnel = "schlick", absorption = { color = [0.5, 1, 1], distance = 2 } }
+motion = { keyframes = [{ time = 0, translate = [0, 0, 0] }, { time = 1, rotate = [0, 90, 0], scale = 2 }] }
+"#,
+    )
+    .unwrap();
+    let a = d.render.adaptive.unwrap();
+    assert_eq!((a.threshold, a.max_depth), (0.2, 2));
+    assert!(d.render.transparent_shadows);
+    assert_eq!(d.optics.aperture, 0.1);
+    // The depth of [1, 2, 3] along the view direction (+z) from z = −5.
+    assert_eq!(d.optics.focus_distance, Some(8.0));
+    assert_eq!(d.optics.shutter, [0.5, 1.5]);
+    assert_eq!(d.optics.motion, Some(Vec3::X));
+    assert_eq!(d.extended_lights.len(), 3);
+    assert_eq!(d.moving.len(), 1);
+    assert!(d.objects.is_empty());
+    let m = &d.materials[d.moving[0].object.material];
+    assert_eq!(m.fresnel, FresnelMode::Schlick);
+    assert!((m.absorption.x - 2f32.ln() / 2.0).abs() < 1e-6 && m.absorption.y == 0.0);
+    let s = Scene::build(d).unwrap();
+    assert!(s.has_motion() && s.camera.has_lens());
+}
+
+#[test]
+fn bad_distribution_keys_are_located_errors() {
+    let cam = "[camera]\nposition = [0, 0, -5]\nlook_at = [0, 0, 0]\n";
+    let cases: Vec<(String, &str)> = vec![
+        ("[render]\nsamples = \"lots\"\n".into(), "t.toml:2:11"),
+        ("[render]\nadaptive = { threshold = 1 }\n".into(), "not \"adaptive\""),
+        (
+            "[render]\nsamples = \"adaptive\"\nadaptive = { treshold = 1 }\n".into(),
+            "did you mean `threshold`",
+        ),
+        (
+            "[render]\nsamples = \"adaptive\"\nadaptive = { max_depth = 9 }\n".into(),
+            "from 0 to 6",
+        ),
+        ("[render]\nsampler = \"halton\"\n".into(), "unknown sampler `halton`"),
+        ("[render]\nfilter = \"lanczos\"\n".into(), "unknown filter"),
+        ("[render]\nfilter_radius = 0\n".into(), "must be > 0"),
+        (
+            "[render]\nsamples = \"adaptive\"\nfilter = \"tent\"\n".into(),
+            "takes no `filter`",
+        ),
+        (format!("{cam}aperture = -1\n"), "must be >= 0"),
+        (format!("{cam}focus_distance = 2\nfocus_on = [0, 0, 0]\n"), "not both"),
+        (format!("{cam}focus_on = [0, 0, -9]\n"), "not in front"),
+        (format!("{cam}shutter = [1, 0]\n"), "closes (0) before it opens (1)"),
+        (format!("{cam}motion = {{ translat = [1, 0, 0] }}\n"), "did you mean `translate`"),
+        (format!("{cam}apperture = 1\n"), "did you mean `aperture`"),
+        ("[[lights]]\ntype = \"spot\"\nposition = [0, 0, 0]\n".into(), "`direction`"),
+        (
+            "[[lights]]\ntype = \"spot\"\nposition = [0, 0, 0]\ndirection = [0, -1, 0]\nangle = 120\n"
+                .into(),
+            "(0, 90]",
+        ),
+        ("[[lights]]\ntype = \"area\"\nposition = [0, 0, 0]\n".into(), "`shape`"),
+        (
+            "[[lights]]\ntype = \"area\"\nshape = \"rectangle\"\nposition = [0, 0, 0]\nu = [1, 0, 0]\nv = [2, 0, 0]\n"
+                .into(),
+            "parallel",
+        ),
+        (
+            "[[lights]]\ntype = \"area\"\nshape = \"sphere\"\nposition = [0, 0, 0]\nradius = 1\nsamples = 0\n"
+                .into(),
+            "from 1 to 4096",
+        ),
+        (
+            "[[lights]]\ntype = \"directional\"\ndirection = [0, 0, 0]\n".into(),
+            "non-zero",
+        ),
+        (
+            "[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = { fresnel = 3 }\n"
+                .into(),
+            "`fresnel` must be",
+        ),
+        (
+            "[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = { fresnel = true, reflection = 0.5 }\n"
+                .into(),
+            "cannot be combined",
+        ),
+        (
+            "[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = { absorption = { color = [1, 1, 1], distance = 1 } }\n"
+                .into(),
+            "transmission",
+        ),
+        (
+            "[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = { transmission = 1, absorption = { color = [0, 1, 1], distance = 1 } }\n"
+                .into(),
+            "(0, 1]",
+        ),
+        (
+            "[[objects]]\ntype = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 1, 0]\nmotion = { translate = [1, 0, 0] }\n"
+                .into(),
+            "cannot move",
+        ),
+        (
+            "[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmotion = { keyframes = [{ time = 1 }, { time = 0 }] }\n"
+                .into(),
+            "must increase",
+        ),
+        (
+            "[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmotion = { keyframes = [{ time = 0, spin = 1 }] }\n"
+                .into(),
+            "unknown key `spin`",
+        ),
+        (
+            "[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmotion = { keyframes = [{ time = 0, scale = 0 }] }\n"
+                .into(),
+            "zero",
+        ),
+    ];
+    for (text, needle) in &cases {
+        let e = parse(text).expect_err(text);
+        assert!(e.contains(needle), "{text:?}: expected {needle:?} in {e}");
+        assert!(e.starts_with("t.toml:"), "{text:?}: not located: {e}");
+    }
+}

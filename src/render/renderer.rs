@@ -216,8 +216,9 @@ const FIXED: f64 = 4_294_967_296.0;
 
 #[inline]
 fn fixed(v: f32) -> i64 {
-    // `as` saturates (and sends NaN to 0), so one wild sample cannot wrap the sum.
-    (v as f64 * FIXED).round() as i64
+    // `as` saturates (and sends NaN to 0), so one wild sample cannot wrap the sum; it
+    // truncates, a bias below 2⁻³² a splat.
+    (v as f64 * FIXED) as i64
 }
 
 fn resolve(acc: &[i64; 4]) -> Color {
@@ -265,6 +266,7 @@ fn splat_tile(
     let s = &scene.settings;
     let filter = s.filter;
     let reach = filter.reach();
+    let r = filter.radius;
     let (w, h) = (s.width, s.height);
     let (ax0, ay0) = (x0.saturating_sub(reach), y0.saturating_sub(reach));
     let (ax1, ay1) = ((x1 + reach).min(w), (y1 + reach).min(h));
@@ -281,8 +283,11 @@ fn splat_tile(
                 stats.primary += 1;
                 let c = integrator.trace(ray, 0, &media, stats);
                 let (px, py) = (x as f32 + sx, y as f32 + sy);
-                let (qx0, qy0) = (x.saturating_sub(reach).max(ax0), y.saturating_sub(reach));
-                let (qx1, qy1) = ((x + reach + 1).min(ax1), (y + reach + 1).min(ay1));
+                // Only pixels whose centre lies within the radius: |p − (q + ½)| < r.
+                let lo = |p: f32, a0: u32| ((p - 0.5 - r).floor().max(0.0) as u32).max(a0);
+                let hi = |p: f32, a1: u32| (((p - 0.5 + r).floor() + 1.0).max(0.0) as u32).min(a1);
+                let (qx0, qy0) = (lo(px, ax0), lo(py, ay0));
+                let (qx1, qy1) = (hi(px, ax1), hi(py, ay1));
                 for (k, qx) in (qx0..qx1).enumerate() {
                     wx[k] = filter.weight_1d(px - (qx as f32 + 0.5));
                 }
