@@ -84,6 +84,9 @@ pub struct WideBvh {
     nodes: Vec<Node8>,
     leaves: Vec<(u32, u32)>,
     items: Vec<u32>,
+    /// The CPU's AVX2 token, found once at build instead of on every ray.
+    #[cfg(target_arch = "x86_64")]
+    avx2: Option<lanes::Avx2>,
 }
 
 impl WideBvh {
@@ -93,6 +96,8 @@ impl WideBvh {
             nodes: c.nodes,
             leaves: c.leaves,
             items: c.items,
+            #[cfg(target_arch = "x86_64")]
+            avx2: lanes::Avx2::detect(),
         }
     }
 
@@ -113,7 +118,7 @@ impl WideBvh {
         F: FnMut(u32, f32) -> Option<f32>,
     {
         #[cfg(target_arch = "x86_64")]
-        if let Some(l) = lanes::Avx2::detect() {
+        if let Some(l) = self.avx2 {
             // SAFETY: `detect` found AVX2 and FMA on this CPU, the features
             // `closest_avx2` is compiled for.
             return unsafe { self.closest_avx2(l, ray, t_max, stats, test) };
@@ -181,7 +186,7 @@ impl WideBvh {
         F: FnMut(u32, f32) -> bool,
     {
         #[cfg(target_arch = "x86_64")]
-        if let Some(l) = lanes::Avx2::detect() {
+        if let Some(l) = self.avx2 {
             // SAFETY: `detect` found AVX2 and FMA, the features `any_avx2` is compiled for.
             return unsafe { self.any_avx2(l, ray, t_max, stats, test) };
         }
