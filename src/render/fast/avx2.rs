@@ -241,9 +241,9 @@ pub unsafe fn render_strip_avx2(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::fast::lanes::Portable;
+    use crate::render::fast::lanes::tests::assert_ops_match_portable;
 
-    /// Runs `f` on the AVX2 and portable lanes and compares the bits.
+    /// Runs every op on the AVX2 and portable lanes and compares the bits.
     #[test]
     fn every_op_matches_the_portable_lanes() {
         if !available() {
@@ -252,52 +252,7 @@ mod tests {
         }
         #[target_feature(enable = "avx2,fma")]
         fn check() {
-            let a = super::super::lanes::tests::SAMPLE_A;
-            let b = super::super::lanes::tests::SAMPLE_B;
-            let (pa, pb) = (Portable(a), Portable(b));
-            let (xa, xb) = (Avx2::from_array(a), Avx2::from_array(b));
-            // Bits, but any NaN as one: the payload of `0 / 0` is the CPU's (or the constant
-            // folder's) choice, not arithmetic.
-            let bits = |v: [f32; N]| v.map(|x| if x.is_nan() { u32::MAX } else { x.to_bits() });
-            let same = |p: Portable, x: Avx2| assert_eq!(bits(p.0), bits(x.to_array()));
-            same(pa + pb, xa + xb);
-            same(pa - pb, xa - xb);
-            same(pa * pb, xa * xb);
-            same(pa / pb, xa / xb);
-            same(-pa, -xa);
-            same(pa.abs().sqrt(), xa.abs().sqrt());
-            same(pa.floor(), xa.floor());
-            same(pa.min(pb), xa.min(xb));
-            same(pa.max(pb), xa.max(xb));
-            same(pa.copysign(pb), xa.copysign(xb));
-            same(
-                pa.step_ulps(Portable::splat(0.7)),
-                xa.step_ulps(Avx2::splat(0.7)),
-            );
-            same(
-                pa.step_ulps(Portable::splat(-0.3)),
-                xa.step_ulps(Avx2::splat(-0.3)),
-            );
-            assert_eq!(pa.lt(pb).bits(), xa.lt(xb).bits());
-            assert_eq!(pa.le(pb).bits(), xa.le(xb).bits());
-            assert_eq!(pa.gt(pb).bits(), xa.gt(xb).bits());
-            assert_eq!(pa.ge(pb).bits(), xa.ge(xb).bits());
-            assert_eq!(pa.ne(pb).bits(), xa.ne(xb).bits());
-            let m = Avx2Mask::from_bits(0b1100_0011_1010_0110);
-            assert_eq!(m.bits(), 0b1100_0011_1010_0110);
-            assert_eq!((!m).bits(), 0b0011_1100_0101_1001);
-            assert_eq!(
-                m.and_not(Avx2Mask::from_bits(0x0f0f)).bits(),
-                0b1100_0000_1010_0000
-            );
-            same(
-                Portable::select(
-                    crate::render::fast::lanes::PortableMask(0b1100_0011_1010_0110),
-                    pa,
-                    pb,
-                ),
-                Avx2::select(m, xa, xb),
-            );
+            assert_ops_match_portable::<Avx2>();
         }
         // SAFETY: AVX2 and FMA were detected just above.
         unsafe { check() }

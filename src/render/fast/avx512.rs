@@ -214,8 +214,7 @@ pub unsafe fn render_strip_avx512(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::fast::lanes::tests::{SAMPLE_A, SAMPLE_B};
-    use crate::render::fast::lanes::{Portable, PortableMask};
+    use crate::render::fast::lanes::tests::assert_ops_match_portable;
 
     /// Runs every op on the AVX-512 and portable lanes and compares the bits.
     #[test]
@@ -226,43 +225,7 @@ mod tests {
         }
         #[target_feature(enable = "avx512f,avx2,fma")]
         fn check() {
-            let (a, b) = (SAMPLE_A, SAMPLE_B);
-            let (pa, pb) = (Portable(a), Portable(b));
-            let (xa, xb) = (Avx512::from_array(a), Avx512::from_array(b));
-            // Bits, but any NaN as one: the payload of `0 / 0` is the CPU's (or the constant
-            // folder's) choice, not arithmetic.
-            let bits = |v: [f32; N]| v.map(|x| if x.is_nan() { u32::MAX } else { x.to_bits() });
-            let same = |p: Portable, x: Avx512| assert_eq!(bits(p.0), bits(x.to_array()));
-            same(pa + pb, xa + xb);
-            same(pa - pb, xa - xb);
-            same(pa * pb, xa * xb);
-            same(pa / pb, xa / xb);
-            same(-pa, -xa);
-            same(pa.abs().sqrt(), xa.abs().sqrt());
-            same(pa.floor(), xa.floor());
-            same(pa.min(pb), xa.min(xb));
-            same(pa.max(pb), xa.max(xb));
-            same(pa.copysign(pb), xa.copysign(xb));
-            same(
-                pa.step_ulps(Portable::splat(0.7)),
-                xa.step_ulps(Avx512::splat(0.7)),
-            );
-            same(
-                pa.step_ulps(Portable::splat(-0.3)),
-                xa.step_ulps(Avx512::splat(-0.3)),
-            );
-            assert_eq!(pa.lt(pb).bits(), xa.lt(xb).bits());
-            assert_eq!(pa.le(pb).bits(), xa.le(xb).bits());
-            assert_eq!(pa.gt(pb).bits(), xa.gt(xb).bits());
-            assert_eq!(pa.ge(pb).bits(), xa.ge(xb).bits());
-            assert_eq!(pa.ne(pb).bits(), xa.ne(xb).bits());
-            let m = Avx512Mask::from_bits(0b1100_0011_1010_0110);
-            assert_eq!(m.bits(), 0b1100_0011_1010_0110);
-            assert_eq!((!m).bits(), 0b0011_1100_0101_1001);
-            same(
-                Portable::select(PortableMask(0b1100_0011_1010_0110), pa, pb),
-                Avx512::select(m, xa, xb),
-            );
+            assert_ops_match_portable::<Avx512>();
         }
         // SAFETY: AVX-512F, AVX2 and FMA were detected just above.
         unsafe { check() }

@@ -405,6 +405,53 @@ pub(crate) mod tests {
         2.0, -1.25, -3.5, 1.0, 0.0, 4.0, -7.5, 0.25, -100.25, 0.5, 3.0, 2.0, -0.0, -7.5, 1e-10, 0.3,
     ];
 
+    /// Runs every lane op on `L` and on the portable lanes and compares the bits; each SIMD
+    /// kind calls it from inside its own `#[target_feature]` function.
+    #[inline(always)]
+    pub(crate) fn assert_ops_match_portable<L: Lanes>() {
+        let (a, b) = (SAMPLE_A, SAMPLE_B);
+        let (pa, pb) = (Portable(a), Portable(b));
+        let (xa, xb) = (L::from_array(a), L::from_array(b));
+        // Bits, but any NaN as one: the payload of `0 / 0` is the CPU's (or the constant
+        // folder's) choice, not arithmetic.
+        let bits = |v: [f32; N]| v.map(|x| if x.is_nan() { u32::MAX } else { x.to_bits() });
+        let same = |p: Portable, x: L| assert_eq!(bits(p.0), bits(x.to_array()));
+        same(pa + pb, xa + xb);
+        same(pa - pb, xa - xb);
+        same(pa * pb, xa * xb);
+        same(pa / pb, xa / xb);
+        same(-pa, -xa);
+        same(pa.abs().sqrt(), xa.abs().sqrt());
+        same(pa.floor(), xa.floor());
+        same(pa.min(pb), xa.min(xb));
+        same(pa.max(pb), xa.max(xb));
+        same(pa.copysign(pb), xa.copysign(xb));
+        same(
+            pa.step_ulps(Portable::splat(0.7)),
+            xa.step_ulps(L::splat(0.7)),
+        );
+        same(
+            pa.step_ulps(Portable::splat(-0.3)),
+            xa.step_ulps(L::splat(-0.3)),
+        );
+        assert_eq!(pa.lt(pb).bits(), xa.lt(xb).bits());
+        assert_eq!(pa.le(pb).bits(), xa.le(xb).bits());
+        assert_eq!(pa.gt(pb).bits(), xa.gt(xb).bits());
+        assert_eq!(pa.ge(pb).bits(), xa.ge(xb).bits());
+        assert_eq!(pa.ne(pb).bits(), xa.ne(xb).bits());
+        let m = L::Mask::from_bits(0b1100_0011_1010_0110);
+        assert_eq!(m.bits(), 0b1100_0011_1010_0110);
+        assert_eq!((!m).bits(), 0b0011_1100_0101_1001);
+        assert_eq!(
+            m.and_not(L::Mask::from_bits(0x0f0f)).bits(),
+            0b1100_0000_1010_0000
+        );
+        same(
+            Portable::select(PortableMask(0b1100_0011_1010_0110), pa, pb),
+            L::select(m, xa, xb),
+        );
+    }
+
     #[test]
     fn offset_matches_the_scalar_function_bit_for_bit() {
         let pts = [
