@@ -251,6 +251,17 @@ fn place_moving(
     Ok((prims, out))
 }
 
+/// The accelerator's item boxes: each still primitive's bounds, then each moving one's
+/// bounds over the shutter (`items` ends with the moving primitives, in `moving` order).
+fn item_bounds(items: &[Primitive], moving: &[Moving]) -> Vec<Aabb> {
+    let still = items.len() - moving.len();
+    items[..still]
+        .iter()
+        .map(|p| p.bounds().expect("accelerator items are bounded"))
+        .chain(moving.iter().map(|m| m.bounds))
+        .collect()
+}
+
 /// σ per object id from the material of the object's first primitive; empty if no
 /// material absorbs.
 fn absorption_table(
@@ -290,11 +301,12 @@ fn material_groups(mesh: &Mesh) -> Vec<(u32, Vec<u32>)> {
     groups.into_iter().collect()
 }
 
-/// A scene ready to render. Primitives with bounds come first (`0..bounded`, the items of
-/// the accelerator); unbounded ones (planes) follow and are tested against every ray;
-/// moving ones come last (`moving_start..`), each tested at the ray's time against its
-/// bounds over the shutter and then its transform at that time. A still scene has none
-/// and pays nothing for them.
+/// A scene ready to render. The accelerator's items come first: still primitives with
+/// bounds (`0..moving_start`), then moving ones (`moving_start..items`), each an item with
+/// its bounds over the whole shutter, tested at the ray's time in its placement at that
+/// time. Unbounded ones (planes) follow and are tested against every ray. The leaf
+/// callback dispatches on the index only when something moves: a still scene runs the
+/// same callback as before motion existed.
 #[derive(Debug, Clone)]
 pub struct Scene {
     pub settings: RenderSettings,
@@ -306,7 +318,9 @@ pub struct Scene {
     pub primitives: Vec<Primitive>,
     /// Object names (or `None`), indexed by [`Primitive::object`].
     pub object_names: Vec<Option<String>>,
-    bounded: usize,
+    /// End of the accelerator's items (still ones, then moving ones); planes follow.
+    items: usize,
+    /// First moving item.
     moving_start: usize,
     moving: Vec<Moving>,
     /// Beer–Lambert σ per object id (`None`: clear); empty when nothing absorbs.
@@ -355,23 +369,20 @@ impl Scene {
         }
         let mut materials = desc.materials;
         place_meshes(desc.meshes, &mut materials, &mut object_names, &mut bounded)?;
-        let bounds: Vec<Aabb> = bounded.iter().filter_map(Primitive::bounds).collect();
-        let accel = Accel::build(desc.render.accel, &bounds);
-        let n_bounded = bounded.len();
-        let mut all = bounds.iter().fold(Aabb::EMPTY, |a, &b| a.union(b));
+        let moving_start = bounded.len();
         let (moving_prims, moving) = place_moving(
             desc.moving,
             materials.len(),
             &mut object_names,
             desc.optics.shutter,
         )?;
-        for m in &moving {
-            all = all.union(m.bounds);
-        }
+        bounded.extend(moving_prims);
+        let items = bounded.len();
+        let bounds = item_bounds(&bounded, &moving);
+        let accel = Accel::build(desc.render.accel, &bounds);
+        let all = bounds.iter().fold(Aabb::EMPTY, |a, &b| a.union(b));
         let spawn_scale = spawn_scale(&all, &desc.camera, &unbounded);
         bounded.extend(unbounded);
-        let moving_start = bounded.len();
-        bounded.extend(moving_prims);
         let absorption = absorption_table(&bounded, &materials, object_names.len());
         let dims = Dims {
             lens: camera.has_lens(),
@@ -385,7 +396,7 @@ impl Scene {
             extended_lights: desc.extended_lights,
             primitives: bounded,
             object_names,
-            bounded: n_bounded,
+            items,
             moving_start,
             moving,
             absorption,
@@ -413,7 +424,8 @@ impl Scene {
         &self.moving
     }
 
-    /// Index of the first moving primitive (all of them follow).
+    /// Index of the first moving primitive; the moving ones are
+    /// `moving_start()..moving_start() + moving().len()`, the last items of the accelerator.
     pub fn moving_start(&self) -> usize {
         self.moving_start
     }
@@ -431,10 +443,7 @@ impl Scene {
 
     /// Rebuilds the accelerator as `kind`, keeping everything else.
     pub fn with_accel(mut self, kind: AccelKind) -> Scene {
-        let bounds: Vec<Aabb> = self.primitives[..self.bounded]
-            .iter()
-            .filter_map(Primitive::bounds)
-            .collect();
+        let bounds = item_bounds(&self.primitives[..self.items], &self.moving);
         self.accel = Accel::build(kind, &bounds);
         self.settings.accel = kind;
         self
@@ -459,57 +468,62 @@ impl Scene {
     ) -> Option<SurfaceInteraction> {
         let mut best = None;
         let prims = &self.primitives;
-        let t = self.accel.closest(ray, t_max, stats, |i, t_max| {
-            let hit = prims[i as usize].intersect(ray, t_max)?;
-            best = Some((i, hit));
-            Some(hit.t)
-        });
-        let mut t_max = t;
-        for (i, p) in prims[..self.moving_start]
-            .iter()
-            .enumerate()
-            .skip(self.bounded)
-        {
+        // The placement at the ray's time of the last moving item hit (the closest hit,
+        // when `best` is a moving item: every hit the accelerator accepts is closer).
+        let mut moved = None;
+        let mut t_max = if self.moving.is_empty() {
+            self.accel.closest(ray, t_max, stats, |i, t_max| {
+                let hit = prims[i as usize].intersect(ray, t_max)?;
+                best = Some((i, hit));
+                Some(hit.t)
+            })
+        } else {
+            let start = self.moving_start;
+            self.accel.closest(ray, t_max, stats, |i, t_max| {
+                let k = i as usize;
+                if k < start {
+                    let hit = prims[k].intersect(ray, t_max)?;
+                    best = Some((i, hit));
+                    return Some(hit.t);
+                }
+                let (hit, tf) = self.intersect_moving(k, ray, t_max)?;
+                best = Some((i, hit));
+                moved = Some(tf);
+                Some(hit.t)
+            })
+        };
+        for (i, p) in prims.iter().enumerate().skip(self.items) {
             stats.primitive_tests += 1;
             if let Some(hit) = p.intersect(ray, t_max) {
                 t_max = hit.t;
                 best = Some((i as u32, hit));
             }
         }
-        if self.moving.is_empty() {
-            return best.map(|(i, hit)| prims[i as usize].interaction(ray, &hit, i));
-        }
-        let mut moved = None;
-        for (k, m) in self.moving.iter().enumerate() {
-            let i = self.moving_start + k;
-            if let Some((hit, tf)) = self.intersect_moving(i, m, ray, t_max, stats) {
-                t_max = hit.t;
-                best = Some((i as u32, hit));
-                moved = Some(tf);
+        best.map(|(i, hit)| {
+            let k = i as usize;
+            match moved {
+                Some(tf) if (self.moving_start..self.items).contains(&k) => {
+                    prims[k].interaction_with(ray, &hit, i, Some(&tf))
+                }
+                _ => prims[k].interaction(ray, &hit, i),
             }
-        }
-        best.map(|(i, hit)| match (i as usize >= self.moving_start, moved) {
-            (true, Some(tf)) => prims[i as usize].interaction_with(ray, &hit, i, Some(&tf)),
-            _ => prims[i as usize].interaction(ray, &hit, i),
         })
     }
 
-    /// Moving primitive `i` at the ray's time: its shutter bounds first, then the shape
-    /// in its placement at that time.
+    /// Moving item `i` at the ray's time: its shutter bounds first (cheap, and not every
+    /// accelerator tests an item's box before calling back), then the shape in its
+    /// placement at that time.
     #[inline]
     fn intersect_moving(
         &self,
         i: usize,
-        m: &Moving,
         ray: &Ray,
         t_max: f32,
-        stats: &mut TraversalStats,
     ) -> Option<(crate::geometry::ShapeHit, crate::math::Transform)> {
-        stats.nodes += 1;
+        let m = &self.moving[i - self.moving_start];
         m.bounds.hit_interval(ray, ray.dir.recip(), 0.0, t_max)?;
         let p = &self.primitives[i];
         let tf = m.motion.transform_at(ray.time, p.transform.as_deref())?;
-        stats.primitive_tests += 1;
         let hit = p.shape.intersect(&tf.ray_to_object(ray), t_max)?;
         Some((hit, tf))
     }
@@ -518,22 +532,25 @@ impl Scene {
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats) -> bool {
         let prims = &self.primitives;
-        for p in &prims[self.bounded..self.moving_start] {
+        for p in &prims[self.items..] {
             stats.primitive_tests += 1;
             if p.intersect(ray, t_max).is_some() {
                 return true;
             }
         }
-        for (k, m) in self.moving.iter().enumerate() {
-            if self
-                .intersect_moving(self.moving_start + k, m, ray, t_max, stats)
-                .is_some()
-            {
-                return true;
-            }
+        if self.moving.is_empty() {
+            return self.accel.any(ray, t_max, stats, |i, t_max| {
+                prims[i as usize].intersect(ray, t_max).is_some()
+            });
         }
+        let start = self.moving_start;
         self.accel.any(ray, t_max, stats, |i, t_max| {
-            prims[i as usize].intersect(ray, t_max).is_some()
+            let k = i as usize;
+            if k < start {
+                prims[k].intersect(ray, t_max).is_some()
+            } else {
+                self.intersect_moving(k, ray, t_max).is_some()
+            }
         })
     }
 
