@@ -117,7 +117,7 @@ fn traversal(c: &mut Criterion) {
                     let t = accel.closest(r, f32::INFINITY, &mut stats, |i, t_max| {
                         tris[i as usize].intersect(r, t_max).map(|h| h.t)
                     });
-                    sum += t.min(10.0);
+                    sum += t.t.min(10.0);
                 }
                 (sum, stats)
             })

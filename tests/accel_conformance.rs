@@ -393,6 +393,145 @@ fn every_accelerator_agrees_with_none_on_random_scenes() {
     );
 }
 
+/// A bumpy torus of `n × n` quads (closed: every edge shared by two triangles), with
+/// vertex normals so that shading uses the barycentrics.
+fn bumpy_torus(r: &mut Random, n: u32) -> whitted::geometry::Mesh {
+    let mut m = whitted::geometry::Mesh::default();
+    let bump = r.f(0.0, 0.1);
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b) = (
+                i as f32 * std::f32::consts::TAU / n as f32,
+                j as f32 * std::f32::consts::TAU / n as f32,
+            );
+            let tube = 0.4 + bump * (5.0 * a).sin() * (3.0 * b).cos();
+            let p = Vec3::new(
+                (1.0 + tube * b.cos()) * a.cos(),
+                tube * b.sin(),
+                (1.0 + tube * b.cos()) * a.sin(),
+            );
+            m.positions.push(p);
+            m.normals
+                .push((p - Vec3::new(a.cos(), 0.0, a.sin())).normalize());
+        }
+    }
+    let at = |i: u32, j: u32| (j % n) * n + (i % n);
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
+            m.triangles.push([a, b, d]);
+            m.triangles.push([a, d, c]);
+        }
+    }
+    m
+}
+
+/// Scenes of meshes (used once and baked, and instanced), triangles and spheres: every
+/// accelerator must give `none`'s surface exactly (the same primitive, and then the same
+/// `t`, point, normals and uv to the bit; or, where two triangles are hit at exactly the
+/// same `t`, that `t`), and the same any-hit answer. The wide BVH tests plain triangles
+/// in blocks of eight, so this checks that its kernel is the scalar test.
+#[test]
+fn mesh_scenes_give_the_same_surfaces_with_every_accelerator() {
+    use std::sync::Arc;
+    use whitted::scene::MeshObjectDesc;
+    let (mut checked, mut ties, mut mesh_hits) = (0u64, 0u64, 0u64);
+    for seed in 0..24u64 {
+        let mut r = Random(Rng::new(9000 + seed));
+        let mut desc = SceneDesc::default();
+        desc.render.width = 8;
+        desc.render.height = 8;
+        let m = desc.add_material(Material::colored(Color::splat(0.5)));
+        let side = 6 + r.below(30);
+        let torus = Arc::new(bumpy_torus(&mut r, side));
+        for k in 0..3 {
+            let shared = k == 2 || (k == 1 && r.chance(0.5));
+            desc.meshes.push(MeshObjectDesc {
+                name: None,
+                mesh: torus.clone(),
+                transform: (k > 0).then(|| random_transform(&mut r)),
+                material: Some(m),
+                shared,
+            });
+        }
+        for _ in 0..r.below(30) {
+            let (c, size) = (r.point(2.0), r.size(0.05, 0.5));
+            let shape = if r.chance(0.5) {
+                Sphere::new(c, size).into()
+            } else {
+                random_shape(&mut r, c, size)
+            };
+            desc.objects.push(ObjectDesc {
+                name: None,
+                shape,
+                transform: None,
+                material: m,
+            });
+        }
+        let reference = Scene::build(desc)
+            .expect("mesh scene builds")
+            .with_accel(AccelKind::None);
+        // Rays at the torus's vertices and edge midpoints (shared edges), and random ones.
+        let mut rays = Vec::new();
+        for _ in 0..300 {
+            let o = r.point(4.0);
+            let target = match r.below(3) {
+                0 => torus.positions[r.below(torus.positions.len() as u32) as usize],
+                1 => {
+                    let t = torus.triangles[r.below(torus.triangles.len() as u32) as usize];
+                    (torus.positions[t[0] as usize] + torus.positions[t[1] as usize]) * 0.5
+                }
+                _ => r.point(2.0),
+            };
+            if (target - o).length_squared() > 1e-6 {
+                let t_max = if r.chance(0.3) {
+                    r.size(0.1, 8.0)
+                } else {
+                    f32::INFINITY
+                };
+                rays.push((Ray::new(o, target - o), t_max));
+            }
+        }
+        for kind in AccelKind::ALL.into_iter().skip(1) {
+            let scene = reference.clone().with_accel(kind);
+            for (ray, t_max) in &rays {
+                let mut s = TraversalStats::default();
+                let want = reference.intersect(ray, *t_max, &mut s);
+                let got = scene.intersect(ray, *t_max, &mut s);
+                let context = || format!("seed {seed}, {kind}, {ray:?}, t_max {t_max}");
+                match (&want, &got) {
+                    (None, None) => {}
+                    (Some(w), Some(g)) if w.primitive == g.primitive => {
+                        assert_eq!(w, g, "{}", context());
+                        mesh_hits += matches!(
+                            reference.shape_of(w),
+                            Shape::MeshTriangle(_) | Shape::MeshInstance(_)
+                        ) as u64;
+                    }
+                    (Some(w), Some(g)) => {
+                        assert_eq!(w.t.to_bits(), g.t.to_bits(), "{}", context());
+                        ties += 1;
+                    }
+                    _ => panic!("{}: expected {want:?}, got {got:?}", context()),
+                }
+                assert_eq!(
+                    reference.occluded(ray, *t_max, &mut s),
+                    scene.occluded(ray, *t_max, &mut s),
+                    "any-hit: {}",
+                    context()
+                );
+                checked += 1;
+            }
+        }
+    }
+    eprintln!("checked {checked} rays, {mesh_hits} mesh hits, {ties} exact ties");
+    assert!(
+        mesh_hits * 3 > checked,
+        "{mesh_hits} mesh hits of {checked}"
+    );
+    assert!(ties * 100 < checked, "{ties} ties");
+}
+
 /// The leaf callback sees what the statistics say, and the grid never tests an item
 /// twice for one ray (nor the octree, while it has tested fewer than 48 items).
 #[test]

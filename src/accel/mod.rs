@@ -22,7 +22,7 @@ pub use grid::Grid;
 pub use octree::Octree;
 pub use sphere_tree::SphereTree;
 pub use spheres::Spheres;
-pub use wide::{TriangleBvh, WideBvh};
+pub use wide::{BlockTriangle, TriangleBvh, WideBvh};
 
 use crate::math::{Aabb, Ray};
 use std::fmt;
@@ -42,6 +42,31 @@ impl std::ops::AddAssign for TraversalStats {
         self.nodes += o.nodes;
         self.primitive_tests += o.primitive_tests;
     }
+}
+
+/// What [`Accel::closest`] found: the closest hit's `t` (the `t_max` it was given when
+/// nothing was hit) and, when that hit is a triangle the accelerator tested itself (the
+/// wide BVH's triangle blocks), the item and its barycentrics. With `triangle: None` the
+/// closest hit is the last one the callback reported.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Closest {
+    pub t: f32,
+    pub triangle: Option<TriangleHit>,
+}
+
+impl Closest {
+    fn of_callback(t: f32) -> Closest {
+        Closest { t, triangle: None }
+    }
+}
+
+/// A hit found in a triangle block: the item, and `u`, `v` exactly as the scalar triangle
+/// test computes them (its `t` is [`Closest::t`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    pub item: u32,
+    pub u: f32,
+    pub v: f32,
 }
 
 /// Which accelerator to build: the `--accel` flag and `[render] accel` key.
@@ -127,6 +152,17 @@ pub enum Accel {
 impl Accel {
     /// The one factory: builds the structure `kind` names over the items' bounds.
     pub fn build(kind: AccelKind, bounds: &[Aabb]) -> Accel {
+        Accel::build_with_triangles(kind, bounds, &[])
+    }
+
+    /// [`Accel::build`], told which items are plain triangles (`triangles[i]`, as for
+    /// [`WideBvh::build_with_triangles`]; the list may be shorter than `bounds`). The wide
+    /// BVH tests those itself, eight at a time; the others ignore the list.
+    pub fn build_with_triangles(
+        kind: AccelKind,
+        bounds: &[Aabb],
+        triangles: &[Option<BlockTriangle>],
+    ) -> Accel {
         match kind {
             AccelKind::None => Accel::BruteForce(BruteForce::build(bounds)),
             AccelKind::Spheres => Accel::Spheres(Spheres::build(bounds)),
@@ -134,7 +170,7 @@ impl Accel {
             AccelKind::Grid => Accel::Grid(Grid::build(bounds)),
             AccelKind::Octree => Accel::Octree(Octree::build(bounds)),
             AccelKind::Bvh => Accel::Bvh(Bvh::build(bounds)),
-            AccelKind::Bvh8 => Accel::Bvh8(WideBvh::build(bounds)),
+            AccelKind::Bvh8 => Accel::Bvh8(WideBvh::build_with_triangles(bounds, triangles)),
         }
     }
 
@@ -152,21 +188,24 @@ impl Accel {
 
     /// Closest hit. `test(item, t_max)` intersects one item and returns its hit parameter
     /// if it is below `t_max`; the caller's closure keeps whatever else it needs. The
-    /// accelerator narrows `t_max` to each hit it is told of.
+    /// accelerator narrows `t_max` to each hit it is told of. Items built as triangles
+    /// (see [`Accel::build_with_triangles`]) may be tested without the callback: the
+    /// result then names the winner (see [`Closest`]).
     #[inline]
-    pub fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> f32
+    pub fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
-        match self {
+        let t = match self {
             Accel::BruteForce(a) => a.closest(ray, t_max, stats, test),
             Accel::Spheres(a) => a.closest(ray, t_max, stats, test),
             Accel::SphereTree(a) => a.closest(ray, t_max, stats, test),
             Accel::Grid(a) => a.closest(ray, t_max, stats, test),
             Accel::Octree(a) => a.closest(ray, t_max, stats, test),
             Accel::Bvh(a) => a.closest(ray, t_max, stats, test),
-            Accel::Bvh8(a) => a.closest(ray, t_max, stats, test),
-        }
+            Accel::Bvh8(a) => return a.closest(ray, t_max, stats, test),
+        };
+        Closest::of_callback(t)
     }
 
     /// Any hit: stops at the first item for which `test(item, t_max)` is true.

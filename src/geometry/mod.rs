@@ -51,6 +51,10 @@ impl ShapeHit {
             part: 0,
         }
     }
+    /// A triangle's hit at `t` with barycentrics `u`, `v` (as the triangle tests return).
+    pub fn barycentric(t: f32, u: f32, v: f32) -> Self {
+        Self { t, u, v, part: 0 }
+    }
     pub fn part(t: f32, part: u32) -> Self {
         Self {
             t,

@@ -3,6 +3,7 @@
 //! sees a closed mesh as one medium).
 
 use super::{Shape, ShapeHit};
+use crate::accel::BlockTriangle;
 use crate::math::{Aabb, Color, Ray, Transform, Vec3};
 use glam::Vec2;
 
@@ -91,6 +92,26 @@ impl Primitive {
                     primitive: index,
                 }
             }
+        }
+    }
+
+    /// This primitive as the wide BVH's triangle blocks test it, when its own test is
+    /// exactly the scalar triangle test in world space: a triangle or a mesh triangle,
+    /// with no transform and no instance placement. `None` for everything else.
+    pub fn block_triangle(&self) -> Option<BlockTriangle> {
+        if self.transform.is_some() {
+            return None;
+        }
+        match &self.shape {
+            Shape::Triangle(t) => Some(BlockTriangle {
+                v0: t.v0,
+                e1: t.e1,
+                e2: t.e2,
+            }),
+            Shape::MeshTriangle(t) if t.placement.is_none() => Some(BlockTriangle::from_corners(
+                t.mesh.corners(t.index as usize),
+            )),
+            _ => None,
         }
     }
 

@@ -71,6 +71,14 @@ fn spawn_scale(bounds: &Aabb, camera: &crate::camera::CameraDesc, planes: &[Prim
     if s.is_finite() && s > 0.0 { s } else { 1.0 }
 }
 
+/// The scene's accelerator over the item boxes `bounds`, told which of the still items
+/// (`still`, the first ones) are plain triangles, tested in blocks by the wide BVH. Moving
+/// items follow and are never blocks: they are tested at the ray's time.
+fn build_accel(kind: AccelKind, still: &[Primitive], bounds: &[Aabb]) -> Accel {
+    let triangles: Vec<_> = still.iter().map(Primitive::block_triangle).collect();
+    Accel::build_with_triangles(kind, bounds, &triangles)
+}
+
 /// Largest image the renderer allocates: 2^28 pixels (3 GiB of float RGB).
 pub const MAX_PIXELS: u64 = 1 << 28;
 
@@ -379,7 +387,7 @@ impl Scene {
         bounded.extend(moving_prims);
         let items = bounded.len();
         let bounds = item_bounds(&bounded, &moving);
-        let accel = Accel::build(desc.render.accel, &bounds);
+        let accel = build_accel(desc.render.accel, &bounded[..moving_start], &bounds);
         let all = bounds.iter().fold(Aabb::EMPTY, |a, &b| a.union(b));
         let spawn_scale = spawn_scale(&all, &desc.camera, &unbounded);
         bounded.extend(unbounded);
@@ -444,7 +452,7 @@ impl Scene {
     /// Rebuilds the accelerator as `kind`, keeping everything else.
     pub fn with_accel(mut self, kind: AccelKind) -> Scene {
         let bounds = item_bounds(&self.primitives[..self.items], &self.moving);
-        self.accel = Accel::build(kind, &bounds);
+        self.accel = build_accel(kind, &self.primitives[..self.moving_start], &bounds);
         self.settings.accel = kind;
         self
     }
@@ -471,7 +479,7 @@ impl Scene {
         // The placement at the ray's time of the last moving item hit (the closest hit,
         // when `best` is a moving item: every hit the accelerator accepts is closer).
         let mut moved = None;
-        let mut t_max = if self.moving.is_empty() {
+        let c = if self.moving.is_empty() {
             self.accel.closest(ray, t_max, stats, |i, t_max| {
                 let hit = prims[i as usize].intersect(ray, t_max)?;
                 best = Some((i, hit));
@@ -492,6 +500,14 @@ impl Scene {
                 Some(hit.t)
             })
         };
+        if let Some(h) = c.triangle {
+            // Found by a triangle block: the scalar test's own t, u, v.
+            best = Some((
+                h.item,
+                crate::geometry::ShapeHit::barycentric(c.t, h.u, h.v),
+            ));
+        }
+        let mut t_max = c.t;
         for (i, p) in prims.iter().enumerate().skip(self.items) {
             stats.primitive_tests += 1;
             if let Some(hit) = p.intersect(ray, t_max) {

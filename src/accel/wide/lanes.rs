@@ -6,6 +6,9 @@
 //! [`Avx2::detect`] hands out after `is_x86_feature_detected!` said yes. Kernels are generic
 //! over [`Lanes`] and marked `#[inline(always)]`, so that instantiated inside a
 //! `#[target_feature(enable = "avx2,fma")]` entry point they compile to AVX2 code.
+//!
+//! There is no fused multiply-add on purpose: the triangle kernel must round as the
+//! scalar triangle test does (see `block.rs`).
 
 /// Eight-lane float operations. Comparisons return a bit mask (bit `i` = lane `i`).
 pub trait Lanes: Copy {
@@ -17,10 +20,6 @@ pub trait Lanes: Copy {
     fn sub(self, a: Self::F, b: Self::F) -> Self::F;
     fn mul(self, a: Self::F, b: Self::F) -> Self::F;
     fn div(self, a: Self::F, b: Self::F) -> Self::F;
-    /// `a·b − c`, fused where the lanes have FMA.
-    fn mul_sub(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F;
-    /// `a·b + c`, fused where the lanes have FMA.
-    fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F;
     fn min(self, a: Self::F, b: Self::F) -> Self::F;
     fn max(self, a: Self::F, b: Self::F) -> Self::F;
     fn abs(self, a: Self::F) -> Self::F;
@@ -78,14 +77,6 @@ impl Lanes for Portable {
     #[inline(always)]
     fn div(self, a: [f32; 8], b: [f32; 8]) -> [f32; 8] {
         map2(a, b, |x, y| x / y)
-    }
-    #[inline(always)]
-    fn mul_sub(self, a: [f32; 8], b: [f32; 8], c: [f32; 8]) -> [f32; 8] {
-        std::array::from_fn(|i| a[i] * b[i] - c[i])
-    }
-    #[inline(always)]
-    fn mul_add(self, a: [f32; 8], b: [f32; 8], c: [f32; 8]) -> [f32; 8] {
-        std::array::from_fn(|i| a[i] * b[i] + c[i])
     }
     #[inline(always)]
     fn min(self, a: [f32; 8], b: [f32; 8]) -> [f32; 8] {
@@ -184,16 +175,6 @@ mod avx2 {
             unsafe { _mm256_div_ps(a, b) }
         }
         #[inline(always)]
-        fn mul_sub(self, a: __m256, b: __m256, c: __m256) -> __m256 {
-            // SAFETY: see the impl.
-            unsafe { _mm256_fmsub_ps(a, b, c) }
-        }
-        #[inline(always)]
-        fn mul_add(self, a: __m256, b: __m256, c: __m256) -> __m256 {
-            // SAFETY: see the impl.
-            unsafe { _mm256_fmadd_ps(a, b, c) }
-        }
-        #[inline(always)]
         fn min(self, a: __m256, b: __m256) -> __m256 {
             // SAFETY: see the impl.
             unsafe { _mm256_min_ps(a, b) }
@@ -241,8 +222,7 @@ mod tests {
         let (va, vb) = (l.load(&a), l.load(&b));
         assert_eq!(l.store(l.add(va, vb))[2], 4.0);
         assert_eq!(l.store(l.sub(va, vb))[4], 10.0);
-        assert_eq!(l.store(l.mul_sub(va, vb, va))[0], 1.0);
-        assert_eq!(l.store(l.mul_add(va, vb, va))[7], 80.0);
+        assert_eq!(l.store(l.mul(va, vb))[7], 72.0);
         assert_eq!(l.store(l.min(va, vb))[6], -7.0);
         assert_eq!(l.store(l.max(va, vb))[6], 7.0);
         assert_eq!(l.store(l.abs(va))[1], 2.0);

@@ -4,27 +4,34 @@
 //! the children hit are visited nearest first, the others wait on a stack with their entry
 //! distance and are dropped when that lies beyond the closest hit found.
 //!
-//! Two users share the tree and its traversal ([`traverse`]):
-//! - [`WideBvh`], the `bvh8` accelerator of the [`super::Accel`] enum, holds item indices
-//!   in its leaves and calls the scene back per item, so it takes any mix of shapes;
-//! - [`TriangleBvh`] stores each leaf's triangles (at most eight) as one block of
-//!   precomputed edges, tested eight at a time: the triangle-only fast path of
-//!   `whitted bench rays` (compared with Embree).
+//! Leaf triangles are stored as blocks of eight ([`block`]) and tested eight at a time by
+//! one kernel that does exactly the scalar triangle test's float operations, so its hits
+//! are the scalar ones bit for bit. Two users share the tree, its traversal
+//! ([`traverse`]) and the block kernel:
+//! - [`WideBvh`], the `bvh8` accelerator of the [`super::Accel`] enum: a leaf keeps its
+//!   plain triangles (untransformed `Triangle`s and `MeshTriangle`s, as the scene says) in
+//!   a block and its other items as indices, tested through the scene's callback, so it
+//!   takes any mix of shapes;
+//! - [`TriangleBvh`], over a triangle soup (every leaf one block): the triangle-only path
+//!   of `whitted bench rays` (compared with Embree).
 //!
-//! The lanes are AVX2+FMA when the CPU has them (`is_x86_feature_detected!`, checked once
-//! per query or batch), otherwise portable arrays. Both find the same hits; `t` may differ
-//! in the last bits, since AVX2 fuses multiply-adds and the portable lanes do not.
+//! The lanes are AVX2 when the CPU has it (`is_x86_feature_detected!`, checked once when
+//! the tree is built), otherwise portable arrays. The block kernel gives the same bits on
+//! both; the node test uses no fused operations either, so both visit the same nodes.
 
+mod block;
 mod build;
 pub mod lanes;
 mod packet;
 mod traverse;
 mod triangles;
 
+pub use block::BlockTriangle;
 pub use triangles::{Hit, TraceOptions, TriangleBvh, TriangleRay};
 
-use super::TraversalStats;
+use super::{Closest, TraversalStats, TriangleHit};
 use crate::math::{Aabb, Ray, Vec3};
+use block::{TriBlock, block_hits};
 use lanes::{Lanes, Portable};
 use traverse::{RayLanes, any_core, closest_core};
 
@@ -77,25 +84,76 @@ impl Node8 {
     }
 }
 
-/// The `bvh8` accelerator: a wide BVH whose leaves are ranges of item indices (at most
-/// [`MAX_LEAF`]), each tested through the caller's callback.
+/// A leaf of [`WideBvh`]: its plain triangles as one block (`block`, or [`NO_BLOCK`]) of
+/// `lanes` triangles, and its other items as the range `first .. first + count` of
+/// `items`, tested through the caller's callback.
+#[derive(Clone, Copy, Debug)]
+struct Leaf {
+    first: u32,
+    count: u32,
+    block: u32,
+    lanes: u32,
+}
+
+const NO_BLOCK: u32 = u32::MAX;
+
+/// The `bvh8` accelerator: a wide BVH whose leaves hold at most [`MAX_LEAF`] items. The
+/// items that are plain triangles (given to [`WideBvh::build_with_triangles`]) are stored
+/// in the leaf's triangle block and tested eight at a time by the block kernel, which
+/// finds exactly the scalar test's hits; the others are tested one by one through the
+/// caller's callback.
 #[derive(Clone, Debug)]
 pub struct WideBvh {
     nodes: Vec<Node8>,
-    leaves: Vec<(u32, u32)>,
+    leaves: Vec<Leaf>,
     items: Vec<u32>,
+    blocks: Vec<TriBlock>,
     /// The CPU's AVX2 token, found once at build instead of on every ray.
     #[cfg(target_arch = "x86_64")]
     avx2: Option<lanes::Avx2>,
 }
 
 impl WideBvh {
+    /// Over items `0..bounds.len()`, all tested through the callback.
     pub fn build(bounds: &[Aabb]) -> Self {
+        Self::build_with_triangles(bounds, &[])
+    }
+
+    /// Over items `0..bounds.len()`; item `i` with `triangles[i] = Some(t)` is the plain
+    /// triangle `t` (its callback test must be the scalar triangle test of `t`, which
+    /// the block kernel reproduces), tested in its leaf's block. Items past
+    /// `triangles.len()` and those with `None` go through the callback.
+    pub fn build_with_triangles(bounds: &[Aabb], triangles: &[Option<BlockTriangle>]) -> Self {
         let c = build::build(bounds);
+        let tri = |i: u32| triangles.get(i as usize).copied().flatten();
+        let mut leaves = Vec::with_capacity(c.leaves.len());
+        let mut items = Vec::new();
+        let mut blocks = Vec::new();
+        for &(first, count) in &c.leaves {
+            let mine = &c.items[first as usize..(first + count) as usize];
+            let lanes = mine.iter().filter(|&&i| tri(i).is_some()).count() as u32;
+            let block = if lanes == 0 {
+                NO_BLOCK
+            } else {
+                blocks.push(TriBlock::new(
+                    mine.iter().filter_map(|&i| Some((i, tri(i)?))),
+                ));
+                blocks.len() as u32 - 1
+            };
+            let first = items.len() as u32;
+            items.extend(mine.iter().filter(|&&i| tri(i).is_none()));
+            leaves.push(Leaf {
+                first,
+                count: items.len() as u32 - first,
+                block,
+                lanes,
+            });
+        }
         Self {
             nodes: c.nodes,
-            leaves: c.leaves,
-            items: c.items,
+            leaves,
+            items,
+            blocks,
             #[cfg(target_arch = "x86_64")]
             avx2: lanes::Avx2::detect(),
         }
@@ -103,23 +161,29 @@ impl WideBvh {
 
     pub fn memory_bytes(&self) -> usize {
         self.nodes.len() * std::mem::size_of::<Node8>()
-            + self.leaves.len() * 8
+            + self.leaves.len() * std::mem::size_of::<Leaf>()
             + self.items.len() * 4
+            + self.blocks.len() * std::mem::size_of::<TriBlock>()
     }
 
     pub fn node_count(&self) -> usize {
         self.nodes.len()
     }
 
+    /// Triangle blocks (leaves with at least one plain triangle).
+    pub fn block_count(&self) -> usize {
+        self.blocks.len()
+    }
+
     /// Closest hit, as [`super::Accel::closest`].
     #[inline]
-    pub fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> f32
+    pub fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
         #[cfg(target_arch = "x86_64")]
         if let Some(l) = self.avx2 {
-            // SAFETY: `detect` found AVX2 and FMA on this CPU, the features
+            // SAFETY: `detect` (at build) found AVX2 and FMA on this CPU, the features
             // `closest_avx2` is compiled for.
             return unsafe { self.closest_avx2(l, ray, t_max, stats, test) };
         }
@@ -135,7 +199,7 @@ impl WideBvh {
         t_max: f32,
         stats: &mut TraversalStats,
         test: F,
-    ) -> f32
+    ) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
@@ -150,16 +214,16 @@ impl WideBvh {
         mut t_max: f32,
         stats: &mut TraversalStats,
         mut test: F,
-    ) -> f32
+    ) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
-        if self.items.is_empty() {
-            return t_max;
+        let mut triangle = None;
+        if self.leaves.is_empty() {
+            return Closest { t: t_max, triangle };
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, 0.0);
-        let items = &self.items;
-        let leaves = &self.leaves;
+        let (items, leaves, blocks) = (&self.items, &self.leaves, &self.blocks);
         closest_core(
             l,
             &self.nodes,
@@ -167,16 +231,35 @@ impl WideBvh {
             &mut t_max,
             &mut stats.nodes,
             |leaf, t_max| {
-                let (first, count) = leaves[leaf as usize];
-                for &item in &items[first as usize..(first + count) as usize] {
+                let leaf = leaves[leaf as usize];
+                if leaf.block != NO_BLOCK {
+                    stats.primitive_tests += leaf.lanes as u64;
+                    let b = &blocks[leaf.block as usize];
+                    let h = block_hits(l, b, &r, *t_max);
+                    let mut mask = h.mask;
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        if h.t[i] < *t_max {
+                            *t_max = h.t[i];
+                            triangle = Some(TriangleHit {
+                                item: b.ids[i],
+                                u: h.u[i],
+                                v: h.v[i],
+                            });
+                        }
+                    }
+                }
+                for &item in &items[leaf.first as usize..(leaf.first + leaf.count) as usize] {
                     stats.primitive_tests += 1;
                     if let Some(t) = test(item, *t_max) {
                         *t_max = t;
+                        triangle = None;
                     }
                 }
             },
         );
-        t_max
+        Closest { t: t_max, triangle }
     }
 
     /// Any hit, as [`super::Accel::any`].
@@ -187,7 +270,8 @@ impl WideBvh {
     {
         #[cfg(target_arch = "x86_64")]
         if let Some(l) = self.avx2 {
-            // SAFETY: `detect` found AVX2 and FMA, the features `any_avx2` is compiled for.
+            // SAFETY: `detect` (at build) found AVX2 and FMA, the features `any_avx2` is
+            // compiled for.
             return unsafe { self.any_avx2(l, ray, t_max, stats, test) };
         }
         self.any_with(Portable, ray, t_max, stats, test)
@@ -221,15 +305,20 @@ impl WideBvh {
     where
         F: FnMut(u32, f32) -> bool,
     {
-        if self.items.is_empty() {
+        if self.leaves.is_empty() {
             return false;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, 0.0);
-        let items = &self.items;
-        let leaves = &self.leaves;
+        let (items, leaves, blocks) = (&self.items, &self.leaves, &self.blocks);
         any_core(l, &self.nodes, &r, t_max, &mut stats.nodes, |leaf| {
-            let (first, count) = leaves[leaf as usize];
-            for &item in &items[first as usize..(first + count) as usize] {
+            let leaf = leaves[leaf as usize];
+            if leaf.block != NO_BLOCK {
+                stats.primitive_tests += leaf.lanes as u64;
+                if block_hits(l, &blocks[leaf.block as usize], &r, t_max).mask != 0 {
+                    return true;
+                }
+            }
+            for &item in &items[leaf.first as usize..(leaf.first + leaf.count) as usize] {
                 stats.primitive_tests += 1;
                 if test(item, t_max) {
                     return true;
@@ -247,11 +336,25 @@ impl WideBvh {
         t_max: f32,
         stats: &mut TraversalStats,
         test: F,
-    ) -> f32
+    ) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
         self.closest_with(Portable, ray, t_max, stats, test)
+    }
+
+    /// The same any-hit query on the portable lanes, whatever the CPU.
+    pub fn any_portable<F>(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        stats: &mut TraversalStats,
+        test: F,
+    ) -> bool
+    where
+        F: FnMut(u32, f32) -> bool,
+    {
+        self.any_with(Portable, ray, t_max, stats, test)
     }
 }
 

@@ -1,6 +1,8 @@
 //! The wide BVH against brute force, and its AVX2 lanes against the portable ones.
 
+use super::block::{TriBlock, block_hits};
 use super::*;
+use crate::geometry::{Mesh, intersect_triangle};
 use crate::math::Rng;
 
 const PORTABLE: TraceOptions = TraceOptions {
@@ -66,37 +68,38 @@ fn rays(seed: u64, n: usize) -> Vec<TriangleRay> {
         .collect()
 }
 
-/// Möller–Trumbore with the division first, one triangle at a time.
-fn brute(tris: &[[Vec3; 3]], r: &TriangleRay) -> Hit {
+/// The soup as a mesh (three corners per triangle), for the scalar test.
+fn soup_mesh(tris: &[[Vec3; 3]]) -> Mesh {
+    Mesh {
+        positions: tris.iter().flatten().copied().collect(),
+        triangles: (0..tris.len() as u32)
+            .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+            .collect(),
+        ..Mesh::default()
+    }
+}
+
+/// The scalar triangle test (the one `Triangle` and `MeshTriangle` use) on every
+/// triangle, one at a time; on equal `t` the first triangle wins.
+fn brute(mesh: &Mesh, r: &TriangleRay) -> Hit {
+    assert_eq!(r.t_min, 0.0, "the scalar test counts hits with t > 0");
+    let ray = Ray::new(r.origin, r.dir);
     let mut best = Hit::MISS;
     let mut t_max = r.t_max;
-    for (i, [v0, v1, v2]) in tris.iter().enumerate() {
-        let (e1, e2) = (*v1 - *v0, *v2 - *v0);
-        let p = r.dir.cross(e2);
-        let det = e1.dot(p);
-        if det == 0.0 {
-            continue;
-        }
-        let s = r.origin - *v0;
-        let u = s.dot(p) / det;
-        let q = s.cross(e1);
-        let v = r.dir.dot(q) / det;
-        if u < 0.0 || v < 0.0 || u + v > 1.0 {
-            continue;
-        }
-        let t = e2.dot(q) / det;
-        if t > r.t_min && t < t_max {
-            t_max = t;
-            best = Hit { t, prim: i as u32 };
+    for i in 0..mesh.triangle_count() as u32 {
+        if let Some(h) = intersect_triangle(mesh, i, &ray, t_max) {
+            t_max = h.t;
+            best = Hit { t: h.t, prim: i };
         }
     }
     best
 }
 
 #[test]
-fn triangle_bvh_finds_the_brute_force_hits() {
+fn triangle_bvh_finds_the_scalar_hits_bit_for_bit() {
     for (seed, n) in [(1u64, 1usize), (2, 7), (3, 9), (4, 300), (5, 3000)] {
         let tris = soup(seed, n);
+        let mesh = soup_mesh(&tris);
         let bvh = TriangleBvh::build(&tris);
         let rays = rays(seed + 100, 2000);
         let mut hits = vec![Hit::MISS; rays.len()];
@@ -107,51 +110,25 @@ fn triangle_bvh_finds_the_brute_force_hits() {
         bvh.any_batch(&rays, &mut any, TraceOptions::default());
         bvh.closest_batch(&rays, &mut hits_p, PORTABLE);
         bvh.any_batch(&rays, &mut any_p, PORTABLE);
-        let (mut agree, mut hit, mut lanes_differ) = (0, 0, 0);
+        let mut hit = 0;
         for (k, r) in rays.iter().enumerate() {
-            let want = brute(&tris, r);
+            let want = brute(&mesh, r);
             hit += (want.prim != u32::MAX) as usize;
-            // Barycentrics rounded differently (fused vs not) may flip a ray grazing an
-            // edge; the t of the same triangle must agree closely.
-            if want.prim == hits[k].prim {
-                agree += 1;
-                if want.prim != u32::MAX {
-                    assert!((want.t - hits[k].t).abs() <= 1e-5 * want.t.abs().max(1.0));
-                }
-            } else if want.prim != u32::MAX && hits[k].prim != u32::MAX {
-                // Same t: a duplicate triangle.
-                assert!(
-                    (want.t - hits[k].t).abs() <= 1e-5 * want.t.abs().max(1.0),
-                    "{r:?}"
-                );
-                agree += 1;
+            // The block kernel is the scalar test: the same t to the bit; only which of
+            // two exact duplicates wins may differ.
+            assert_eq!(want.t.to_bits(), hits[k].t.to_bits(), "seed {seed} ray {k}");
+            if want.prim != hits[k].prim {
+                assert_eq!(tris[want.prim as usize], tris[hits[k].prim as usize]);
             }
             assert_eq!(
                 any[k],
-                hits[k].prim != u32::MAX,
-                "any-hit vs closest, ray {k}"
+                want.prim != u32::MAX,
+                "any-hit, seed {seed} ray {k}"
             );
-            // FMA (AVX2) and separate multiply-adds (portable) round differently: the
-            // same triangle, t within a few ulps, apart from a ray grazing an edge.
-            if hits[k].prim == hits_p[k].prim {
-                assert!(
-                    hits[k].prim == u32::MAX
-                        || ((hits[k].t - hits_p[k].t).abs() <= 1e-5 * hits[k].t.abs().max(1.0))
-                );
-            } else {
-                lanes_differ += 1;
-            }
-            lanes_differ += (any[k] != any_p[k]) as usize;
+            // AVX2 and portable lanes do the same operations: the same answers.
+            assert_eq!(hits[k], hits_p[k], "lanes, seed {seed} ray {k}");
+            assert_eq!(any[k], any_p[k], "lanes, seed {seed} ray {k}");
         }
-        assert!(
-            lanes_differ <= 2,
-            "seed {seed}: avx2 and portable differ on {lanes_differ} rays"
-        );
-        assert!(
-            agree >= rays.len() - rays.len() / 500,
-            "seed {seed}: {agree} of {}",
-            rays.len()
-        );
         if n >= 300 {
             assert!(
                 hit > rays.len() / 10,
@@ -159,6 +136,174 @@ fn triangle_bvh_finds_the_brute_force_hits() {
             );
         }
     }
+}
+
+/// Triangles and rays that stress the scalar test's edge cases: shared edges and
+/// vertices hit exactly, rays in the triangle's plane, tiny and huge triangles, and
+/// unused lanes.
+#[test]
+fn block_kernel_is_the_scalar_test_bit_for_bit() {
+    let mut rng = Rng::new(77);
+    let mut tris = soup(31, 400);
+    // A fan around the origin: rays through the centre hit shared edges and the vertex.
+    for k in 0..8 {
+        let a = k as f32 * std::f32::consts::TAU / 8.0;
+        let b = (k + 1) as f32 * std::f32::consts::TAU / 8.0;
+        tris.push([
+            Vec3::ZERO,
+            Vec3::new(a.cos(), a.sin(), 0.0),
+            Vec3::new(b.cos(), b.sin(), 0.0),
+        ]);
+    }
+    for s in [1e-6f32, 1e5] {
+        for t in soup(32, 24) {
+            tris.push(t.map(|v| v * s));
+        }
+    }
+    let mesh = soup_mesh(&tris);
+    let mut checked = [0usize; 2];
+    for (c, chunk) in tris.chunks(8).enumerate() {
+        let first = c as u32 * 8;
+        let block = TriBlock::new(
+            chunk
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| (first + i as u32, BlockTriangle::from_corners(t))),
+        );
+        for k in 0..200 {
+            let target = chunk[k % chunk.len()];
+            let w = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+            let aim = match k % 4 {
+                // On an edge midpoint or a vertex.
+                0 => (target[0] + target[1]) * 0.5,
+                1 => target[k % 3],
+                _ => {
+                    (target[0] * w[0] + target[1] * w[1] + target[2] * w[2]) / (w[0] + w[1] + w[2])
+                }
+            };
+            let origin = if k % 7 == 0 {
+                // In the plane of the triangle: det is (nearly) zero.
+                target[0] + (target[1] - target[0]) * 3.0
+            } else {
+                aim + point(&mut rng, 1.0).normalize_or(Vec3::Z) * 2.0 * aim.length().max(1e-5)
+            };
+            let dir = aim - origin;
+            let ray = Ray::new(origin, dir);
+            let t_max = if k % 3 == 0 { 1.0 } else { f32::INFINITY };
+            let check = |h: super::block::BlockHits, lanes: usize| {
+                for lane in 0..8 {
+                    let want = (lane < chunk.len())
+                        .then(|| intersect_triangle(&mesh, first + lane as u32, &ray, t_max))
+                        .flatten();
+                    assert_eq!(h.mask >> lane & 1 == 1, want.is_some(), "lanes {lanes}");
+                    if let Some(w) = want {
+                        assert_eq!(
+                            [h.t[lane], h.u[lane], h.v[lane]].map(f32::to_bits),
+                            [w.t, w.u, w.v].map(f32::to_bits)
+                        );
+                    }
+                }
+            };
+            let r = RayLanes::new(Portable, origin, dir, 0.0);
+            let h = block_hits(Portable, &block, &r, t_max);
+            checked[0] += h.mask.count_ones() as usize;
+            check(h, 0);
+            #[cfg(target_arch = "x86_64")]
+            if let Some(l) = lanes::Avx2::detect() {
+                // SAFETY: `detect` found AVX2 and FMA.
+                let h = unsafe { block_avx2(l, &block, origin, dir, t_max) };
+                checked[1] += h.mask.count_ones() as usize;
+                check(h, 1);
+            }
+        }
+    }
+    assert!(checked[0] > 2000, "{checked:?} lanes hit");
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn block_avx2(
+    l: lanes::Avx2,
+    b: &TriBlock,
+    origin: Vec3,
+    dir: Vec3,
+    t_max: f32,
+) -> super::block::BlockHits {
+    block_hits(l, b, &RayLanes::new(l, origin, dir, 0.0), t_max)
+}
+
+/// The scene's case: some items are triangles in blocks, others (here triangles too, so
+/// that one scalar reference covers all) go through the callback, in the same leaves.
+#[test]
+fn wide_bvh_with_triangle_blocks_finds_the_scalar_hits() {
+    let tris = soup(41, 3000);
+    let mesh = soup_mesh(&tris);
+    let bounds: Vec<Aabb> = tris.iter().map(|t| Aabb::from_points(*t)).collect();
+    // Two of every three are blocks; the list stops short of the last items.
+    let triangles: Vec<Option<BlockTriangle>> = tris[..2900]
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| (i % 3 != 1).then(|| BlockTriangle::from_corners(t)))
+        .collect();
+    let w = WideBvh::build_with_triangles(&bounds, &triangles);
+    assert!(w.block_count() > 200, "{} blocks", w.block_count());
+    let (mut from_blocks, mut from_callback) = (0, 0);
+    for r in rays(42, 3000) {
+        let want = brute(&mesh, &r);
+        let ray = Ray::new(r.origin, r.dir);
+        let calls = std::cell::Cell::new(0u64);
+        let last = std::cell::Cell::new(None);
+        let test = |i: u32, t_max: f32| {
+            calls.set(calls.get() + 1);
+            assert!(triangles.get(i as usize).copied().flatten().is_none());
+            let h = intersect_triangle(&mesh, i, &ray, t_max)?;
+            last.set(Some(i));
+            Some(h.t)
+        };
+        let mut s = TraversalStats::default();
+        let got = w.closest(&ray, r.t_max, &mut s, test);
+        let last = last.get();
+        assert!(s.primitive_tests >= calls.get());
+        let mut sp = TraversalStats::default();
+        assert_eq!(got, w.closest_portable(&ray, r.t_max, &mut sp, test));
+        let item = match got.triangle {
+            Some(h) => {
+                from_blocks += 1;
+                let sh = intersect_triangle(&mesh, h.item, &ray, f32::INFINITY).unwrap();
+                assert_eq!(
+                    [sh.t, sh.u, sh.v].map(f32::to_bits),
+                    [got.t, h.u, h.v].map(f32::to_bits)
+                );
+                h.item
+            }
+            None if got.t < r.t_max => {
+                from_callback += 1;
+                last.unwrap()
+            }
+            None => u32::MAX,
+        };
+        let want_t = if want.prim == u32::MAX {
+            r.t_max
+        } else {
+            want.t
+        };
+        assert_eq!(got.t.to_bits(), want_t.to_bits(), "{r:?}");
+        if item != want.prim {
+            assert_eq!(tris[item as usize], tris[want.prim as usize], "{r:?}");
+        }
+        let blocked = w.any(&ray, r.t_max, &mut s, |i, t_max| {
+            intersect_triangle(&mesh, i, &ray, t_max).is_some()
+        });
+        assert_eq!(blocked, want.prim != u32::MAX);
+        let blocked_p = w.any_portable(&ray, r.t_max, &mut s, |i, t_max| {
+            intersect_triangle(&mesh, i, &ray, t_max).is_some()
+        });
+        assert_eq!(blocked, blocked_p);
+    }
+    assert!(
+        from_blocks > 300 && from_callback > 100,
+        "{from_blocks} {from_callback}"
+    );
 }
 
 #[test]
@@ -214,7 +359,7 @@ fn empty_and_non_finite_inputs_are_harmless() {
     let w = WideBvh::build(&[]);
     let mut s = TraversalStats::default();
     let ray = Ray::new(Vec3::ZERO, Vec3::X);
-    assert_eq!(w.closest(&ray, 5.0, &mut s, |_, _| Some(1.0)), 5.0);
+    assert_eq!(w.closest(&ray, 5.0, &mut s, |_, _| Some(1.0)).t, 5.0);
     assert!(!w.any(&ray, 5.0, &mut s, |_, _| true));
 }
 

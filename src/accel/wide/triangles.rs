@@ -1,8 +1,9 @@
 //! [`TriangleBvh`]: the wide BVH over a triangle soup with the triangles in the leaves.
-//! Each leaf is one [`TriBlock`] of up to eight triangles (corner and two edges, as
-//! structure of arrays) tested eight at a time by Möller–Trumbore without a division
-//! until some lane passes the edge tests.
+//! Each leaf is one [`TriBlock`] of up to eight triangles tested eight at a time by the
+//! kernel of `block.rs`, the one the scene's `bvh` accelerator uses for its triangle
+//! leaves (so hits are those of the scalar triangle test, bit for bit).
 
+use super::block::{BlockTriangle, TriBlock, block_hits};
 use super::lanes::{Lanes, Portable};
 use super::packet::{PACKET, packet_bounds, ray_enters};
 use super::traverse::{RayLanes, any_core, closest_core};
@@ -10,19 +11,6 @@ use super::{MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
 use crate::math::{Aabb, Vec3};
 use rayon::prelude::*;
-
-/// One leaf's triangles, 320 bytes: `v0`, `e1 = v1 − v0`, `e2 = v2 − v0` as rows of eight
-/// lanes, then the triangles' indices. Unused lanes have zero edges (never hit).
-#[derive(Clone, Copy, Debug)]
-#[repr(C, align(32))]
-struct TriBlock {
-    v0: [[f32; 8]; 3],
-    e1: [[f32; 8]; 3],
-    e2: [[f32; 8]; 3],
-    ids: [u32; 8],
-}
-
-const _: () = assert!(std::mem::size_of::<TriBlock>() == 320);
 
 /// A ray as `whitted bench rays` reads it: hits count for `t_min < t < t_max`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,6 +55,9 @@ pub struct TriangleBvh {
     triangles: usize,
     /// Origins closer than this count as one for a packet (1e-3 of the scene's size).
     origin_tolerance: f32,
+    /// The CPU's AVX2 token, found once at build instead of on every batch.
+    #[cfg(target_arch = "x86_64")]
+    avx2: Option<super::lanes::Avx2>,
 }
 
 impl TriangleBvh {
@@ -87,26 +78,11 @@ impl TriangleBvh {
             .par_iter()
             .map(|&(first, count)| {
                 debug_assert!(count as usize <= MAX_LEAF);
-                let mut b = TriBlock {
-                    v0: [[0.0; 8]; 3],
-                    e1: [[0.0; 8]; 3],
-                    e2: [[0.0; 8]; 3],
-                    ids: [u32::MAX; 8],
-                };
-                for (lane, &id) in c.items[first as usize..(first + count) as usize]
-                    .iter()
-                    .enumerate()
-                {
-                    let [v0, v1, v2] = triangles[id as usize];
-                    let (e1, e2) = (v1 - v0, v2 - v0);
-                    for a in 0..3 {
-                        b.v0[a][lane] = v0[a];
-                        b.e1[a][lane] = e1[a];
-                        b.e2[a][lane] = e2[a];
-                    }
-                    b.ids[lane] = id;
-                }
-                b
+                TriBlock::new(
+                    c.items[first as usize..(first + count) as usize]
+                        .iter()
+                        .map(|&id| (id, BlockTriangle::from_corners(triangles[id as usize]))),
+                )
             })
             .collect();
         let leaf_bounds = c
@@ -134,6 +110,8 @@ impl TriangleBvh {
             } else {
                 1e-3 * all.extent().length()
             },
+            #[cfg(target_arch = "x86_64")]
+            avx2: super::lanes::Avx2::detect(),
         }
     }
 
@@ -157,9 +135,9 @@ impl TriangleBvh {
     }
 
     /// Which lanes the SIMD kernels use on this CPU.
-    pub fn lanes_name() -> &'static str {
+    pub fn lanes_name(&self) -> &'static str {
         #[cfg(target_arch = "x86_64")]
-        if super::lanes::Avx2::detect().is_some() {
+        if self.avx2.is_some() {
             return "avx2";
         }
         "portable"
@@ -187,7 +165,7 @@ impl TriangleBvh {
     pub fn closest_chunk(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
         #[cfg(target_arch = "x86_64")]
         if !opts.portable
-            && let Some(l) = super::lanes::Avx2::detect()
+            && let Some(l) = self.avx2
         {
             // SAFETY: `detect` found AVX2 and FMA, the features `closest_avx2` is built for.
             unsafe { self.closest_avx2(l, rays, out, opts.packets) };
@@ -200,7 +178,7 @@ impl TriangleBvh {
     pub fn any_chunk(&self, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
         #[cfg(target_arch = "x86_64")]
         if !opts.portable
-            && let Some(l) = super::lanes::Avx2::detect()
+            && let Some(l) = self.avx2
         {
             // SAFETY: `detect` found AVX2 and FMA, the features `any_avx2` is built for.
             unsafe { self.any_avx2(l, rays, out, opts.packets) };
@@ -325,7 +303,8 @@ impl TriangleBvh {
                     if ray_enters(lb, o[k], inv[k], ray.t_min, t_max[k]) {
                         *tests += 1;
                         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
-                        let (mut mask, t) = block_hits(l, b, &r, t_max[k]);
+                        let h = block_hits(l, b, &r, t_max[k]);
+                        let (mut mask, t) = (h.mask, h.t);
                         while mask != 0 {
                             let i = mask.trailing_zeros() as usize;
                             mask &= mask - 1;
@@ -376,7 +355,7 @@ impl TriangleBvh {
                 if !out[k] && ray_enters(lb, ray.origin, inv[k], ray.t_min, ray.t_max) {
                     *tests += 1;
                     let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
-                    if block_hits(l, b, &r, ray.t_max).0 != 0 {
+                    if block_hits(l, b, &r, ray.t_max).mask != 0 {
                         out[k] = true;
                         left -= 1;
                     }
@@ -438,7 +417,8 @@ impl TriangleBvh {
             |leaf, t_max| {
                 *tests += 1;
                 let b = &blocks[leaf as usize];
-                let (mut mask, t) = block_hits(l, b, &r, *t_max);
+                let h = block_hits(l, b, &r, *t_max);
+                let (mut mask, t) = (h.mask, h.t);
                 while mask != 0 {
                     let i = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
@@ -467,46 +447,7 @@ impl TriangleBvh {
         let tests = &mut stats.primitive_tests;
         any_core(l, &self.nodes, &r, ray.t_max, &mut stats.nodes, |leaf| {
             *tests += 1;
-            block_hits(l, &blocks[leaf as usize], &r, ray.t_max).0 != 0
+            block_hits(l, &blocks[leaf as usize], &r, ray.t_max).mask != 0
         })
     }
-}
-
-/// Möller–Trumbore on eight triangles. The barycentric tests are done on the
-/// undivided quantities with the determinant's sign folded in (as Embree does), so the
-/// division happens only for blocks where some lane is inside its triangle. Returns the
-/// mask of lanes hit with `t_min < t < t_max` and the lanes' `t`.
-#[inline(always)]
-fn block_hits<L: Lanes>(l: L, b: &TriBlock, r: &RayLanes<L>, t_max: f32) -> (u32, [f32; 8]) {
-    let [dx, dy, dz] = r.d;
-    let e1 = [l.load(&b.e1[0]), l.load(&b.e1[1]), l.load(&b.e1[2])];
-    let e2 = [l.load(&b.e2[0]), l.load(&b.e2[1]), l.load(&b.e2[2])];
-    // p = d × e2
-    let px = l.mul_sub(dy, e2[2], l.mul(dz, e2[1]));
-    let py = l.mul_sub(dz, e2[0], l.mul(dx, e2[2]));
-    let pz = l.mul_sub(dx, e2[1], l.mul(dy, e2[0]));
-    let det = l.mul_add(e1[0], px, l.mul_add(e1[1], py, l.mul(e1[2], pz)));
-    // s = o − v0
-    let sx = l.sub(r.o[0], l.load(&b.v0[0]));
-    let sy = l.sub(r.o[1], l.load(&b.v0[1]));
-    let sz = l.sub(r.o[2], l.load(&b.v0[2]));
-    let u = l.xor_sign(l.mul_add(sx, px, l.mul_add(sy, py, l.mul(sz, pz))), det);
-    // q = s × e1
-    let qx = l.mul_sub(sy, e1[2], l.mul(sz, e1[1]));
-    let qy = l.mul_sub(sz, e1[0], l.mul(sx, e1[2]));
-    let qz = l.mul_sub(sx, e1[1], l.mul(sy, e1[0]));
-    let v = l.xor_sign(l.mul_add(dx, qx, l.mul_add(dy, qy, l.mul(dz, qz))), det);
-    let adet = l.abs(det);
-    let zero = l.splat(0.0);
-    let inside = l.ne(det, zero) & l.le(zero, u) & l.le(zero, v) & l.le(l.add(u, v), adet);
-    if inside == 0 {
-        return (0, [0.0; 8]);
-    }
-    let tt = l.xor_sign(
-        l.mul_add(e2[0], qx, l.mul_add(e2[1], qy, l.mul(e2[2], qz))),
-        det,
-    );
-    let t = l.div(tt, adet);
-    let mask = inside & l.lt(l.splat(r.t_min), t) & l.lt(t, l.splat(t_max));
-    (mask, l.store(t))
 }

@@ -79,7 +79,7 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
         if args.portable {
             "portable"
         } else {
-            TriangleBvh::lanes_name()
+            bvh.lanes_name()
         },
     );
 

@@ -354,15 +354,17 @@ fn closest<L: Lanes>(
             let ray = ray_of(&c.o, &c.d, i);
             let prims = &scene.primitives;
             let mut best: Option<(u32, ShapeHit)> = None;
-            let tt =
-                scene
-                    .accel()
-                    .closest(&ray, f32::INFINITY, &mut stats.traversal, |k, t_max| {
-                        let hit = prims[k as usize].intersect(&ray, t_max)?;
-                        best = Some((k, hit));
-                        Some(hit.t)
-                    });
-            let mut t_max = tt;
+            let c = scene
+                .accel()
+                .closest(&ray, f32::INFINITY, &mut stats.traversal, |k, t_max| {
+                    let hit = prims[k as usize].intersect(&ray, t_max)?;
+                    best = Some((k, hit));
+                    Some(hit.t)
+                });
+            if let Some(h) = c.triangle {
+                best = Some((h.item, ShapeHit::barycentric(c.t, h.u, h.v)));
+            }
+            let mut t_max = c.t;
             for &k in &job.compiled.unbounded {
                 stats.traversal.primitive_tests += 1;
                 if let Some(hit) = prims[k as usize].intersect(&ray, t_max) {
