@@ -3,15 +3,18 @@
 //! supersampling, the thin-lens blur radius, the motion-blur streak length, area-light
 //! penumbrae, Fresnel and Beer–Lambert — each against the formula it should obey.
 
+use glam::Quat;
+use std::sync::Arc;
 use whitted::camera::CameraOptics;
-use whitted::math::Motion;
+use whitted::geometry::Mesh;
+use whitted::math::{Keyframe, Motion};
 use whitted::prelude::*;
 use whitted::render::filter::{Filter, FilterKind};
 use whitted::render::integrator::MediumStack;
 use whitted::render::renderer::render_pixel;
 use whitted::render::sampler::SamplerKind;
 use whitted::render::{RayStats, Whitted};
-use whitted::scene::MovingObjectDesc;
+use whitted::scene::{MeshObjectDesc, MovingObjectDesc};
 use whitted::shading::{AreaLight, AreaShape, ExtendedLight, Falloff, FresnelMode};
 
 /// Radiance exactly 1 wherever it is seen: ambient only, white, under white ambient light.
@@ -435,6 +438,171 @@ fn moving_objects_are_hit_where_their_time_puts_them() {
     }
 }
 
+/// A cube of side `2a` centred on the origin as a triangle mesh (12 triangles, outward).
+fn cube_mesh(a: f32) -> Mesh {
+    let mut m = Mesh::default();
+    for k in 0..8u32 {
+        let s = |bit: u32| if k & bit != 0 { a } else { -a };
+        m.positions.push(Vec3::new(s(1), s(2), s(4)));
+    }
+    // Each face as a quad (corner indices, counter-clockwise from outside).
+    for q in [
+        [0, 2, 3, 1], // z = −a
+        [4, 5, 7, 6], // z = +a
+        [0, 1, 5, 4], // y = −a
+        [2, 6, 7, 3], // y = +a
+        [0, 4, 6, 2], // x = −a
+        [1, 3, 7, 5], // x = +a
+    ] {
+        m.triangles.push([q[0], q[1], q[2]]);
+        m.triangles.push([q[0], q[2], q[3]]);
+    }
+    m
+}
+
+/// The same glowing cube moving by `motion` after `transform`, as a mesh (`mesh = true`)
+/// or as an analytic box, seen by `camera` over `shutter`.
+fn moving_cube(
+    mesh: bool,
+    (w, h, samples): (u32, u32, u32),
+    camera: CameraDesc,
+    shutter: [f32; 2],
+    transform: Transform,
+    motion: Motion,
+) -> Image {
+    const A: f32 = 1.0;
+    let mut d = SceneDesc::default();
+    d.render.width = w;
+    d.render.height = h;
+    d.render.samples = samples;
+    d.camera = camera;
+    d.optics.shutter = shutter;
+    let m = d.add_material(glowing());
+    if mesh {
+        d.meshes.push(MeshObjectDesc {
+            name: None,
+            mesh: Arc::new(cube_mesh(A)),
+            transform: Some(transform),
+            material: Some(m),
+            shared: false,
+            motion: Some(motion),
+        });
+    } else {
+        d.moving.push(MovingObjectDesc {
+            object: ObjectDesc {
+                name: None,
+                shape: Cuboid::new(Vec3::splat(-A), Vec3::splat(A)).into(),
+                transform: Some(transform),
+                material: m,
+            },
+            motion,
+        });
+    }
+    let scene = Scene::build(d).unwrap();
+    assert_eq!(scene.moving().len(), 1, "the cube is one moving item");
+    render(&scene, &RenderOptions::default()).image
+}
+
+#[test]
+fn a_moving_mesh_cube_streaks_like_a_moving_box() {
+    // Translation: a cube of side 2 moving along x by L = 1.5 over the shutter [0.5, 1.5],
+    // centred on the axis halfway. Seen from z = −D, the strip through its centre is lit
+    // from (c0 − a)/(D − a) to (c1 + a)/(D − a) (front corners; c0, c1 = ∓L/2) and fully
+    // lit, at every time, from (c1 − a)/(D − a) to (c0 + a)/(D − a).
+    const W: u32 = 128;
+    const D: f32 = 10.0;
+    let (a, l) = (1.0f32, 1.5f32);
+    let tan_h = 0.4f32; // the strip spans ±0.4 in tan units
+    let cam = camera(
+        Vec3::new(0.0, 0.0, -D),
+        Vec3::ZERO,
+        2.0 * (tan_h / W as f32).atan().to_degrees(),
+    );
+    let v = Vec3::new(l, 0.0, 0.0);
+    let start = Transform::translate(-v);
+    let images: Vec<Image> = [true, false]
+        .map(|mesh| {
+            moving_cube(
+                mesh,
+                (W, 1, 64),
+                cam.clone(),
+                [0.5, 1.5],
+                start,
+                Motion::Velocity(v),
+            )
+        })
+        .into();
+    let px = |u: f32| (u / tan_h + 1.0) * 0.5 * W as f32; // tan → pixel coordinate
+    let (lit0, lit1) = (px((-l / 2.0 - a) / (D - a)), px((l / 2.0 + a) / (D - a)));
+    let (full0, full1) = (px((l / 2.0 - a) / (D - a)), px((a - l / 2.0) / (D - a)));
+    for img in &images {
+        for x in 0..W {
+            let (c, v) = (x as f32 + 0.5, img.get(x, 0).x);
+            if c < lit0 - 1.0 || c > lit1 + 1.0 {
+                assert_eq!(v, 0.0, "pixel {x} outside the streak");
+            }
+            if c > full0 + 1.0 && c < full1 - 1.0 {
+                assert_eq!(v, 1.0, "pixel {x} covered all the time");
+            }
+            if c > lit0 + 1.0 && c < full0 - 1.0 {
+                // Ramp: covered for the fraction of the shutter the left edge is past it.
+                assert!(v > 0.0 && v < 1.0, "pixel {x}: {v}");
+            }
+        }
+    }
+    assert_eq!(images[0].pixels, images[1].pixels, "mesh and box strips");
+
+    // Keyframes with rotation and scale, seen whole: the images agree ray for ray except
+    // where a ray grazes an edge (rounding differs between triangles and slabs).
+    let keys = Motion::keyframes(vec![
+        Keyframe {
+            time: 0.0,
+            translate: Vec3::new(-1.0, 0.0, 0.0),
+            rotate: Quat::IDENTITY,
+            scale: Vec3::ONE,
+        },
+        Keyframe {
+            time: 1.0,
+            translate: Vec3::new(1.0, 0.5, 0.0),
+            rotate: Quat::from_rotation_y(1.2) * Quat::from_rotation_x(0.5),
+            scale: Vec3::new(0.6, 1.2, 1.0),
+        },
+    ])
+    .unwrap();
+    let cam = camera(Vec3::new(0.0, 0.0, -8.0), Vec3::ZERO, 40.0);
+    let tilt = Transform::new(glam::Affine3A::from_rotation_z(0.3)).unwrap();
+    let [mesh, boxed] = [true, false].map(|mesh| {
+        moving_cube(
+            mesh,
+            (48, 48, 16),
+            cam.clone(),
+            [0.0, 1.0],
+            tilt,
+            keys.clone(),
+        )
+    });
+    let diff: Vec<f32> = mesh
+        .pixels
+        .iter()
+        .zip(&boxed.pixels)
+        .map(|(a, b)| (a.x - b.x).abs())
+        .collect();
+    let lit = boxed.pixels.iter().filter(|p| p.x > 0.0).count();
+    let partial = boxed
+        .pixels
+        .iter()
+        .filter(|p| p.x > 0.0 && p.x < 1.0)
+        .count();
+    assert!(
+        lit > 400 && partial > 100,
+        "a blurred cube: {lit} lit, {partial} blurred"
+    );
+    let off = diff.iter().filter(|&&d| d > 1.5 / 16.0).count();
+    let total: f32 = diff.iter().sum();
+    assert!(off <= 2, "{off} pixels differ by more than one sample");
+    assert!(total <= 4.0 / 16.0, "summed difference {total}");
+}
+
 // ---------------------------------------------------------------------------------------
 // Area lights
 
@@ -684,6 +852,87 @@ motion = { keyframes = [{ time = 0, translate = [0, 0, 0] }, { time = 1, rotate 
     assert!((m.absorption.x - 2f32.ln() / 2.0).abs() < 1e-6 && m.absorption.y == 0.0);
     let s = Scene::build(d).unwrap();
     assert!(s.has_motion() && s.camera.has_lens());
+}
+
+#[test]
+fn a_mesh_and_an_instance_move_by_their_own_motion_keys() {
+    // The icosphere (radius 1 about the origin): the mesh moves +3 in x per unit of time,
+    // its instance (placed at y = 5) turns and slides by keyframes.
+    let text = r#"
+[camera]
+position = [0, 0, -5]
+look_at = [0, 0, 0]
+shutter = [0, 1]
+[[objects]]
+type = "mesh"
+name = "ico"
+file = "models/ico.obj"
+motion = { translate = [3, 0, 0] }
+[[objects]]
+type = "instance"
+of = "ico"
+transform = { translate = [0, 5, 0] }
+motion = { keyframes = [{ time = 0 }, { time = 1, translate = [0, 0, 4], rotate = [0, 90, 0] }] }
+"#;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/inline.toml");
+    let d = parse_scene(text, &path).unwrap();
+    assert_eq!(
+        d.meshes[0].motion,
+        Some(Motion::Velocity(Vec3::new(3.0, 0.0, 0.0)))
+    );
+    assert!(matches!(&d.meshes[1].motion, Some(Motion::Keyframes(k)) if k.len() == 2));
+    let s = Scene::build(d).unwrap();
+    assert!(s.has_motion());
+    assert_eq!(s.moving().len(), 2, "one bottom level each, both moving");
+    let hit = |s: &Scene, origin: Vec3, time: f32| {
+        let ray = Ray {
+            origin,
+            dir: Vec3::Z,
+            time,
+        };
+        s.intersect(&ray, f32::INFINITY, &mut Default::default())
+            .map(|h| (h.t, h.point, h.normal))
+    };
+    // The mesh at time 0.5 is moved by 1.5 in x: the same hit as at time 0, shifted.
+    let (t0, p0, n0) = hit(&s, Vec3::new(0.3, 0.2, -5.0), 0.0).expect("mesh at time 0");
+    let (t, p, n) = hit(&s, Vec3::new(1.8, 0.2, -5.0), 0.5).expect("mesh at time 0.5");
+    assert!((t - t0).abs() < 1e-5 && (p - p0 - Vec3::new(1.5, 0.0, 0.0)).length() < 1e-5);
+    assert!((n - n0).length() < 1e-5);
+    assert!(
+        t0 > 4.0 && t0 < 4.2,
+        "{t0}: the icosphere's front, near z = −1"
+    );
+    assert!(
+        hit(&s, Vec3::new(0.3, 0.2, -5.0), 0.9).is_none(),
+        "moved away by then"
+    );
+    // The instance at time 1 is where a still instance turned 90° about y and placed at
+    // (0, 5, 4) is: the keyframe's placement after the instance's own transform.
+    let still = text
+        .replace("transform = { translate = [0, 5, 0] }", "transform = [{ rotate = [0, 90, 0] }, { translate = [0, 5, 4] }]")
+        .replace("motion = { keyframes = [{ time = 0 }, { time = 1, translate = [0, 0, 4], rotate = [0, 90, 0] }] }", "");
+    let still = Scene::build(parse_scene(&still, &path).unwrap()).unwrap();
+    assert_eq!(still.moving().len(), 1, "only the mesh moves");
+    for origin in [Vec3::new(0.1, 5.3, -5.0), Vec3::new(-0.4, 4.8, -5.0)] {
+        let (t, p, n) = hit(&s, origin, 1.0).expect("instance at time 1");
+        let (ts, ps, ns) = hit(&still, origin, 0.0).expect("still instance");
+        assert!(
+            (t - ts).abs() < 1e-4 && (p - ps).length() < 1e-4,
+            "{t} vs {ts}"
+        );
+        assert!((n - ns).length() < 1e-4, "{n} vs {ns}");
+        assert!(t > 8.0 && t < 8.2, "{t}");
+    }
+    let e = parse_scene(
+        &text.replace("translate = [3, 0, 0]", "translat = [3, 0, 0]"),
+        &path,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("inline.toml:10:") && e.contains("did you mean `translate`"),
+        "{e}"
+    );
 }
 
 #[test]

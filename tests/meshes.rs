@@ -1240,6 +1240,7 @@ fn placements(mesh: &Arc<Mesh>, count: usize, shared: bool) -> Scene {
             transform: Some(Transform::translate(Vec3::new(1.25 * k as f32, 0.0, 0.0))),
             material: None,
             shared,
+            motion: None,
         });
     }
     Scene::build(desc).unwrap()
@@ -1361,6 +1362,7 @@ fn a_transformed_mesh_is_baked_and_a_closed_glass_mesh_is_one_medium() {
         transform: Some(Transform::new(glam::Affine3A::from_scale(Vec3::splat(2.0))).unwrap()),
         material: Some(glass),
         shared: false,
+        motion: None,
     });
     let scene = Scene::build(desc).unwrap();
     // The sphere is primitive 0 (shapes come before meshes).

@@ -89,6 +89,10 @@ pub struct MeshObjectDesc {
     /// Keep the mesh shared and move rays into its space per test (an instance), instead
     /// of baking the transform into a copy of the vertices.
     pub shared: bool,
+    /// How the mesh moves during the shutter (after `transform`), if it does. A moving
+    /// mesh is always two-level: its bottom level stays in the mesh's space and rays are
+    /// moved into it by the placement at their time.
+    pub motion: Option<Motion>,
 }
 
 /// An object that moves: its shape, placed by `object.transform` first and then by the
@@ -112,7 +116,8 @@ pub struct SceneDesc {
     pub optics: CameraOptics,
     /// Spot, directional and area lights; numbered after [`SceneDesc::lights`].
     pub extended_lights: Vec<ExtendedLight>,
-    /// Objects that move during the shutter, numbered after `objects` and `meshes`.
+    /// Shapes that move during the shutter, numbered after `objects` and `meshes` (a moving
+    /// mesh is a [`MeshObjectDesc`] with a `motion`).
     pub moving: Vec<MovingObjectDesc>,
     /// Repairs loaders made (skipped faces, missing textures), for the user to see.
     pub warnings: Vec<String>,
@@ -143,6 +148,7 @@ impl SceneDesc {
             transform: None,
             material,
             shared: false,
+            motion: None,
         });
     }
 }

@@ -86,13 +86,15 @@ pub const MAX_PIXELS: u64 = 1 << 28;
 /// transform baked into a copy of the vertices), all with the object's id. A shared mesh
 /// (`MeshObjectDesc::shared`: instanced) becomes one [`MeshInstance`] primitive per
 /// placement and material group, over a bottom-level BVH built once per mesh and group:
-/// the two-level structure of `geometry::instance`. A mesh's own materials are appended
-/// to `materials` once per distinct mesh.
+/// the two-level structure of `geometry::instance`. A moving mesh is placed the same
+/// two-level way, into `moving` with its motion, whatever `shared` says. A mesh's own
+/// materials are appended to `materials` once per distinct mesh.
 fn place_meshes(
     meshes: Vec<MeshObjectDesc>,
     materials: &mut Vec<Material>,
     object_names: &mut Vec<Option<String>>,
     out: &mut Vec<Primitive>,
+    moving: &mut Vec<(Primitive, Motion)>,
 ) -> Result<(), BuildError> {
     // Per distinct mesh (by pointer): checked once, its materials' offset in the table.
     let mut seen: Vec<(*const Mesh, u32)> = Vec::new();
@@ -130,7 +132,7 @@ fn place_meshes(
         };
         object_names.push(obj.name);
         let transform = obj.transform.filter(|t| !t.is_identity());
-        if obj.shared {
+        if obj.shared || obj.motion.is_some() {
             let levels = levels.entry(key).or_default();
             let groups: Vec<(u32, Arc<MeshBlas>)> = if obj.material.is_some()
                 || obj.mesh.face_materials.is_empty()
@@ -168,7 +170,10 @@ fn place_meshes(
                         object: object as usize,
                     });
                 }
-                out.push(prim);
+                match &obj.motion {
+                    Some(m) => moving.push((prim, m.clone())),
+                    None => out.push(prim),
+                }
             }
             continue;
         }
@@ -208,15 +213,17 @@ pub struct Moving {
 }
 
 /// Lays out the moving objects as primitives (shape and own transform; the motion apart)
-/// with their bounds over the shutter.
+/// with their bounds over the shutter: first the moving meshes `placed` already, then the
+/// moving shapes of `moving` (their object ids numbered from `object_names.len()`).
 fn place_moving(
+    placed: Vec<(Primitive, Motion)>,
     moving: Vec<MovingObjectDesc>,
     materials: usize,
     object_names: &mut Vec<Option<String>>,
     shutter: [f32; 2],
 ) -> Result<(Vec<Primitive>, Vec<Moving>), BuildError> {
-    let mut prims = Vec::with_capacity(moving.len());
-    let mut out = Vec::with_capacity(moving.len());
+    let mut prims = Vec::with_capacity(placed.len() + moving.len());
+    let mut out = Vec::with_capacity(prims.capacity());
     for m in moving {
         let object = object_names.len();
         if m.object.material >= materials {
@@ -226,37 +233,47 @@ fn place_moving(
                 count: materials,
             });
         }
-        let base = m.object.transform.filter(|t| !t.is_identity());
-        let local = m
-            .object
+        object_names.push(m.object.name);
+        let prim = Primitive {
+            shape: m.object.shape,
+            transform: m
+                .object
+                .transform
+                .filter(|t| !t.is_identity())
+                .map(Box::new),
+            material: m.object.material as u32,
+            object: object as u32,
+        };
+        prims.push((prim, m.motion));
+    }
+    for (prim, motion) in placed.into_iter().chain(prims) {
+        let object = prim.object as usize;
+        let local = prim
             .shape
             .bounds()
             .ok_or(BuildError::UnboundedMotion { object })?;
+        let base = prim.transform.as_deref();
         let base_affine = base.map_or(glam::Affine3A::IDENTITY, |t| t.world_from_object);
-        let bounds = m.motion.bounds(local, &base_affine, shutter);
+        let bounds = motion.bounds(local, &base_affine, shutter);
         if !bounds.is_finite() {
             return Err(BuildError::NonFinite { object });
         }
         // Every placement must be invertible; checking the keys and the ends is enough
         // for scales that do not pass through zero (scales interpolate linearly).
         for t in [shutter[0], shutter[1]] {
-            m.motion
-                .transform_at(t, base.as_ref())
+            motion
+                .transform_at(t, base)
                 .ok_or(BuildError::BadMotion { object })?;
         }
-        object_names.push(m.object.name);
-        prims.push(Primitive {
-            shape: m.object.shape,
-            transform: base.map(Box::new),
-            material: m.object.material as u32,
-            object: object as u32,
-        });
-        out.push(Moving {
-            motion: m.motion,
-            bounds: bounds.padded(),
-        });
+        out.push((
+            prim,
+            Moving {
+                motion,
+                bounds: bounds.padded(),
+            },
+        ));
     }
-    Ok((prims, out))
+    Ok(out.into_iter().unzip())
 }
 
 /// The accelerator's item boxes: each still primitive's bounds, then each moving one's
@@ -376,9 +393,17 @@ impl Scene {
             }
         }
         let mut materials = desc.materials;
-        place_meshes(desc.meshes, &mut materials, &mut object_names, &mut bounded)?;
+        let mut moving_meshes = Vec::new();
+        place_meshes(
+            desc.meshes,
+            &mut materials,
+            &mut object_names,
+            &mut bounded,
+            &mut moving_meshes,
+        )?;
         let moving_start = bounded.len();
         let (moving_prims, moving) = place_moving(
+            moving_meshes,
             desc.moving,
             materials.len(),
             &mut object_names,

@@ -379,6 +379,7 @@ pub fn scene_from_asset(path: &Path) -> Result<SceneDesc> {
             transform: p.transform,
             material: None,
             shared: uses > 1,
+            motion: None,
         });
     }
     let (cam, aspect) = match camera {

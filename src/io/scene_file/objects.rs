@@ -9,6 +9,7 @@
 //! | `of` | string | required (instance) | the `name` of an earlier mesh object to place again |
 //! | `material` | name or table | the file's materials | one material for every face, overriding the file's |
 //! | `transform`, `name` | as for shapes | | |
+//! | `motion` | as for shapes | none | the mesh (or this instance; not inherited) moves during the shutter |
 
 use super::error::suggest;
 use super::materials::{Named, read_material};
@@ -64,6 +65,10 @@ fn read_mesh(mut t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()> {
         None => None,
         Some(v) => Some(read_transform(&t, v)?),
     };
+    let motion = match t.get("motion") {
+        None => None,
+        Some(v) => Some(read_motion(&t, v)?),
+    };
     t.finish()?;
     // Relative to the scene file, as a user reading the scene expects.
     let base = t.src.path.parent().unwrap_or(std::path::Path::new(""));
@@ -76,6 +81,7 @@ fn read_mesh(mut t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()> {
         transform,
         material,
         shared: false,
+        motion,
     });
     Ok(())
 }
@@ -113,6 +119,11 @@ fn read_instance(mut t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()
         None => None,
         Some(v) => Some(read_transform(&t, v)?),
     };
+    // Its own motion, like its own transform: not the mesh object's.
+    let motion = match t.get("motion") {
+        None => None,
+        Some(v) => Some(read_motion(&t, v)?),
+    };
     t.finish()?;
     // Both keep the one copy of the vertices; each moves rays into it by its transform.
     desc.meshes[k].shared = true;
@@ -123,6 +134,7 @@ fn read_instance(mut t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()
         transform,
         material,
         shared: true,
+        motion,
     });
     Ok(())
 }
