@@ -8,10 +8,11 @@
 //!
 //! | parameter | value | meaning |
 //! |---|---|---|
-//! | leaf size | ≤ 4 items | a node with more is split (if depth allows) |
+//! | leaf size | ≤ 4 items | a node with more is split (if depth allows and it pays) |
+//! | split cost | 2 + Σ area(child)/area(cell) · items(child) < items | a split must lower the expected tests per ray (surface-area argument); see `split_pays` |
 //! | depth limit | 12 | root is depth 0; cells at least 1/4096 of the scene per axis |
 //! | no progress | leaf | a split is abandoned when two or more children would each hold all the node's items (coincident or straddling items), or when the children would hold more than 4× its items |
-//! | reference budget | 16·N + 1024 | item references in all leaves; beyond it nodes stay leaves |
+//! | reference budget | 16·N + 1024 | item references in all leaves, shared among children by their item counts; a node whose children would exceed its share stays a leaf |
 //! | padding | as `grid` | item boxes grow by 1e-5 of the scene's size before insertion |
 //! | stop | first leaf whose exit lies beyond the best hit | hits beyond the current leaf are kept but do not end the walk |
 //! | dedupe | 64-slot set on the stack, up to 48 items | an item in several leaves is tested once per ray (after 48 distinct items, repeats are tested again, which is harmless: a retest cannot beat its own hit) |
@@ -28,6 +29,10 @@ const MAX_LEAF: usize = 4;
 const MAX_DEPTH: usize = 12;
 /// Children may hold at most this many times their parent's item references.
 const DUPLICATION: usize = 4;
+/// Item references allowed in all leaves, per item (plus 1024), shared out by items.
+const BUDGET_PER_ITEM: usize = 16;
+/// Cost of the cell steps a split adds, in units of one item test (see [`split_pays`]).
+const SPLIT_STEP_COST: f32 = 2.0;
 /// Each level pushes at most three siblings.
 const STACK: usize = 3 * MAX_DEPTH + 2;
 /// Marks an inner node's `count`.
@@ -93,7 +98,6 @@ impl Octree {
             .collect();
         let mut builder = Builder {
             boxes: &boxes,
-            budget: 16 * bounds.len() + 1024,
             tree: &mut tree,
         };
         builder.tree.nodes.push(Node { first: 0, count: 0 });
@@ -104,6 +108,7 @@ impl Octree {
             root.center(),
             0,
             (0..bounds.len() as u32).collect(),
+            BUDGET_PER_ITEM * bounds.len() + 1024,
         );
         tree
     }
@@ -296,14 +301,21 @@ fn child_center(center: Vec3, half: Vec3, octant: usize) -> Vec3 {
 struct Builder<'a> {
     /// Padded item boxes.
     boxes: &'a [Aabb],
-    /// Item references still allowed in leaves.
-    budget: usize,
     tree: &'a mut Octree,
 }
 
 impl Builder<'_> {
-    /// Fills node `index`, whose cell is `cell` split at `center`, for `items`.
-    fn split(&mut self, index: usize, cell: Aabb, center: Vec3, depth: usize, items: Vec<u32>) {
+    /// Fills node `index`, whose cell is `cell` split at `center`, for `items`, with at
+    /// most `budget` item references in the leaves below it.
+    fn split(
+        &mut self,
+        index: usize,
+        cell: Aabb,
+        center: Vec3,
+        depth: usize,
+        items: Vec<u32>,
+        budget: usize,
+    ) {
         if items.len() > MAX_LEAF && depth < MAX_DEPTH {
             let lists: [Vec<u32>; 8] = std::array::from_fn(|octant| {
                 let c = child_cell(cell, center, octant);
@@ -323,7 +335,11 @@ impl Builder<'_> {
             let non_empty = lists.iter().filter(|l| !l.is_empty()).count();
             let progress =
                 non_empty == 1 || lists.iter().any(|l| !l.is_empty() && l.len() < items.len());
-            if progress && total <= DUPLICATION * items.len() && total <= self.budget {
+            if progress
+                && total <= DUPLICATION * items.len()
+                && total <= budget
+                && split_pays(cell, center, &lists, items.len())
+            {
                 let first = self.tree.nodes.len();
                 self.tree.nodes.extend([Node { first: 0, count: 0 }; 8]);
                 self.tree.nodes[index] = Node {
@@ -332,24 +348,50 @@ impl Builder<'_> {
                 };
                 let half = self.tree.halves[depth + 1];
                 for (octant, list) in lists.into_iter().enumerate() {
+                    // Each child gets its share of the budget by its items (at least
+                    // its own items, since `total <= budget`), so that running out
+                    // stops the splits evenly instead of leaving the last-built part
+                    // of the tree as huge leaves.
+                    let share = (budget as u64 * list.len() as u64 / total.max(1) as u64) as usize;
                     self.split(
                         first + octant,
                         child_cell(cell, center, octant),
                         child_center(center, half, octant),
                         depth + 1,
                         list,
+                        share,
                     );
                 }
                 return;
             }
         }
-        self.budget = self.budget.saturating_sub(items.len());
         self.tree.nodes[index] = Node {
             first: self.tree.items.len() as u32,
             count: items.len() as u32,
         };
         self.tree.items.extend(items);
     }
+}
+
+/// Whether cutting `cell` into its octants lowers the expected cost of a ray that enters
+/// it (the surface-area argument of MacDonald & Booth, applied to octree cells): a leaf
+/// costs one test per item; a split costs a few cell steps plus, for each child, its
+/// items weighted by the chance that a ray through the cell crosses the child (area
+/// ratio). Without it, a leaf size below a mesh's vertex valence (six triangles meet at a
+/// vertex) makes every cell around every vertex split down to the depth limit, each level
+/// copying the same triangles: 16 references per triangle on a 51k-triangle torus, the
+/// reference budget spent, and leaves of thousands of items where it ran out.
+fn split_pays(cell: Aabb, center: Vec3, lists: &[Vec<u32>; 8], items: usize) -> bool {
+    let area = cell.half_area();
+    if area.is_nan() || area <= 0.0 {
+        return false;
+    }
+    let expected: f32 = lists
+        .iter()
+        .enumerate()
+        .map(|(octant, l)| child_cell(cell, center, octant).half_area() / area * l.len() as f32)
+        .sum();
+    SPLIT_STEP_COST + expected < items as f32
 }
 
 /// The part of `cell` on the `octant` side of the mid-planes through `center`.
@@ -429,6 +471,51 @@ mod tests {
         assert_eq!(tree.node_count(), 1 + 8 + 8 + 8);
         assert_eq!(tree.nodes[0].count, INNER);
         assert_eq!(tree.nodes[7 + 1].count, 1); // the far corner box alone
+    }
+
+    #[test]
+    fn a_closed_mesh_keeps_small_leaves_and_few_references() {
+        // The 51,200-triangle torus of `whitted bench`. Six triangles meet at every
+        // vertex, more than the leaf size, so "split above 4 items" cut the cells round
+        // every vertex down to the depth limit; the one global reference budget ran out
+        // part way through the depth-first build, and the rest of the tree stayed leaves
+        // of up to 6,888 triangles (3,765 tests per ray).
+        let (nu, nv) = (160u32, 160u32);
+        let p = |i: u32, j: u32| {
+            let u = (i % nu) as f32 / nu as f32 * std::f32::consts::TAU;
+            let v = (j % nv) as f32 / nv as f32 * std::f32::consts::TAU;
+            let r = 1.0 + 0.08 * (7.0 * u).sin() * (5.0 * v).cos();
+            Vec3::new(
+                (3.0 + r * v.cos()) * u.cos(),
+                r * v.sin(),
+                (3.0 + r * v.cos()) * u.sin(),
+            )
+        };
+        let mut boxes = vec![];
+        for i in 0..nu {
+            for j in 0..nv {
+                boxes.push(Aabb::from_points([p(i, j), p(i + 1, j), p(i + 1, j + 1)]));
+                boxes.push(Aabb::from_points([p(i, j), p(i + 1, j + 1), p(i, j + 1)]));
+            }
+        }
+        let tree = Octree::build(&boxes);
+        let largest = tree
+            .nodes
+            .iter()
+            .filter(|n| n.count != INNER)
+            .map(|n| n.count)
+            .max()
+            .unwrap();
+        let per_item = tree.items.len() as f64 / boxes.len() as f64;
+        assert!(largest <= 32, "largest leaf {largest}");
+        assert!(
+            per_item < 0.75 * BUDGET_PER_ITEM as f64,
+            "{per_item} refs/item"
+        );
+        // Every triangle is still in some leaf.
+        let mut seen = vec![false; boxes.len()];
+        tree.items.iter().for_each(|&i| seen[i as usize] = true);
+        assert!(seen.iter().all(|&s| s));
     }
 
     #[test]
