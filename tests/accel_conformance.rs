@@ -452,6 +452,7 @@ fn mesh_scenes_give_the_same_surfaces_with_every_accelerator() {
                 transform: (k > 0).then(|| random_transform(&mut r)),
                 material: Some(m),
                 shared,
+                motion: None,
             });
         }
         for _ in 0..r.below(30) {
