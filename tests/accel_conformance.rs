@@ -319,9 +319,6 @@ fn relative(a: f32, b: f32) -> f32 {
 fn every_accelerator_agrees_with_none_on_random_scenes() {
     let mut checked = [0u64; AccelKind::ALL.len()];
     let mut ties = 0;
-    // Reference hits that lie off their own primitive (a shape bug, see
-    // `cuboid_ray_in_face_plane_misses`): no accelerator can be asked to reproduce them.
-    let mut off_primitive = 0;
     for seed in 0..1200u64 {
         let (desc, rays) = random_scene(seed);
         let reference = Scene::build(desc).expect("random scene builds");
@@ -343,9 +340,10 @@ fn every_accelerator_agrees_with_none_on_random_scenes() {
                 let mut s = TraversalStats::default();
                 let got = scene.intersect(ray, *t_max, &mut s);
                 let context = || format!("seed {seed}, {kind}, ray {ray:?}, t_max {t_max}");
-                if want.is_some_and(|w| !on_its_primitive(&reference, &w)) {
-                    off_primitive += 1;
-                    continue;
+                // A reference hit off its own primitive is a shape bug (as the one of
+                // `cuboid_ray_in_face_plane_misses` was).
+                if let Some(w) = want {
+                    assert!(on_its_primitive(&reference, w), "{}: {w:?}", context());
                 }
                 match (want, &got) {
                     (None, None) => {}
@@ -381,16 +379,10 @@ fn every_accelerator_agrees_with_none_on_random_scenes() {
     }
     // 1200 scenes × ~250 rays for each accelerator. Ties come from coincident copies,
     // lattice boxes sharing faces and triangles sharing edges; they must stay few.
-    eprintln!(
-        "checked {checked:?}; {ties} exact ties; {off_primitive} reference hits off their primitive"
-    );
+    eprintln!("checked {checked:?}; {ties} exact ties");
     assert!(checked[1..].iter().all(|&n| n > 250_000), "{checked:?}");
     let total: u64 = checked.iter().sum();
     assert!(ties * 20 < total, "{ties} ties");
-    assert!(
-        off_primitive * 50 < total,
-        "{off_primitive} reference hits off their primitive"
-    );
 }
 
 /// A bumpy torus of `n × n` quads (closed: every edge shared by two triangles), with
@@ -621,13 +613,10 @@ fn example_scenes_render_identically_with_every_accelerator() {
     }
 }
 
-/// Known bug in `geometry/cuboid.rs` (not an accelerator's): a ray lying in the plane of
-/// a face (`dir.y == 0`, `origin.y == max.y`) gives `0 · inf = NaN` in the slab test, and
-/// glam's `max_element` then drops the x slab too, so the box reports a hit at a point
-/// far outside it (here x = 1.18 on a box spanning x ∈ [−4, −2]). `Aabb::hit_interval`
-/// shares the pattern but only ever errs towards "hit", which accelerators tolerate.
+/// `Cuboid::intersect` with a ray in a face plane (`dir.y == 0`, `origin.y == max.y`):
+/// `0 · inf = NaN` in the slab test once dropped the x slab, reporting a hit at x = 1.18
+/// on a box spanning x ∈ [−4, −2]. Parallel axes are now decided by the origin.
 #[test]
-#[ignore = "geometry bug: Cuboid::intersect with a ray in a face plane (owner: geometry)"]
 fn cuboid_ray_in_face_plane_misses() {
     let b = Cuboid::new(Vec3::new(-4.0, -2.0, 2.0), Vec3::new(-2.0, 0.0, 4.0));
     let ray = Ray::new(

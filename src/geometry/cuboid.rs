@@ -22,13 +22,22 @@ impl Cuboid {
         Self { min, max }
     }
 
+    /// The slab test. An axis the ray is parallel to (`dir = ±0`) is decided by the
+    /// origin alone: inside the slab (faces included) it constrains nothing, outside it
+    /// misses. Without that, a ray lying in a face's plane makes `0 · inf = NaN`, and a
+    /// NaN in `min`/`max` drops another axis's limit, reporting hits far off the box.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<ShapeHit> {
         let inv = ray.dir.recip();
         let ta = (self.min - ray.origin) * inv;
         let tb = (self.max - ray.origin) * inv;
-        let t0 = ta.min(tb).max_element();
-        let t1 = ta.max(tb).min_element();
+        let parallel = ray.dir.cmpeq(Vec3::ZERO);
+        let inside = ray.origin.cmpge(self.min) & ray.origin.cmple(self.max);
+        let (free, none) = (Vec3::NEG_INFINITY, Vec3::INFINITY);
+        let near = Vec3::select(parallel, Vec3::select(inside, free, none), ta.min(tb));
+        let far = Vec3::select(parallel, Vec3::select(inside, none, free), ta.max(tb));
+        let t0 = near.max_element();
+        let t1 = far.min_element();
         if t0 > t1 {
             return None;
         }
@@ -92,6 +101,23 @@ mod tests {
             let hit = c.intersect(&ray, f32::INFINITY).unwrap();
             assert!((hit.t - 4.0).abs() < 1e-6);
             assert_eq!(c.surface(&ray, &hit).normal, n);
+        }
+    }
+
+    #[test]
+    fn a_ray_in_a_face_plane_is_decided_by_the_other_axes() {
+        // y = max.y exactly, dir.y = 0 (both signs of zero): the y slab constrains nothing.
+        let b = Cuboid::new(Vec3::new(-4.0, -2.0, 2.0), Vec3::new(-2.0, 0.0, 4.0));
+        for dy in [0.0, -0.0] {
+            // Heading away from the box in x: a miss (it used to hit at x = 1.18).
+            let away = Ray::new(Vec3::new(1.0, 0.0, 4.2), Vec3::new(0.66, dy, -0.75));
+            assert_eq!(b.intersect(&away, f32::INFINITY), None);
+            // Along the top face's plane towards it: enters at x = −2, t = 1.
+            let along = Ray::new(Vec3::new(-1.0, 0.0, 3.0), Vec3::new(-1.0, dy, 0.0));
+            assert_eq!(b.intersect(&along, f32::INFINITY).unwrap().t, 1.0);
+            // Parallel and outside the slab: a miss.
+            let above = Ray::new(Vec3::new(-1.0, 0.5, 3.0), Vec3::new(-1.0, dy, 0.0));
+            assert_eq!(b.intersect(&above, f32::INFINITY), None);
         }
     }
 

@@ -249,14 +249,31 @@ fn to_object<L: Lanes>(p: &Option<Placement>, o: V3<L>, d: V3<L>) -> (V3<L>, V3<
     }
 }
 
+/// One axis of `Cuboid::intersect`'s slab test: the near and far parameters, with an axis
+/// the ray is parallel to decided by the origin (a function, not a closure, so that it
+/// inlines into the `#[target_feature]` entry point).
+#[inline(always)]
+fn slab<L: Lanes>(o: L, d: L, lo: f32, hi: f32, ta: L, tb: L) -> (L, L) {
+    let parallel = !d.ne(L::zero());
+    let inside = o.ge(L::splat(lo)) & o.le(L::splat(hi));
+    let (free, none) = (L::splat(f32::NEG_INFINITY), L::splat(f32::INFINITY));
+    (
+        L::select(parallel, L::select(inside, free, none), ta.min(tb)),
+        L::select(parallel, L::select(inside, none, free), ta.max(tb)),
+    )
+}
+
 #[inline(always)]
 fn cuboid_t<L: Lanes>(o: V3<L>, d: V3<L>, min: Vec3, max: Vec3, t_max: L) -> L {
     let one = L::splat(1.0);
     let inv = V3::new(one / d.x, one / d.y, one / d.z);
     let ta = (V3::splat(min) - o) * inv;
     let tb = (V3::splat(max) - o) * inv;
-    let t0 = ta.x.min(tb.x).max(ta.y.min(tb.y)).max(ta.z.min(tb.z));
-    let t1 = ta.x.max(tb.x).min(ta.y.max(tb.y)).min(ta.z.max(tb.z));
+    let (nx, fx) = slab(o.x, d.x, min.x, max.x, ta.x, tb.x);
+    let (ny, fy) = slab(o.y, d.y, min.y, max.y, ta.y, tb.y);
+    let (nz, fz) = slab(o.z, d.z, min.z, max.z, ta.z, tb.z);
+    let t0 = nx.max(ny).max(nz);
+    let t1 = fx.min(fy).min(fz);
     L::select(
         t0.gt(t1),
         L::splat(f32::INFINITY),
