@@ -9,7 +9,7 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
-use whitted::accel::{Accel, AccelKind, TraversalStats};
+use whitted::accel::{Accel, AccelKind, BlockTriangle, TraversalStats};
 use whitted::geometry::{Sphere, Triangle};
 use whitted::math::{Aabb, Ray, Rng, Vec3};
 
@@ -107,8 +107,19 @@ fn traversal(c: &mut Criterion) {
     let bounds: Vec<Aabb> = tris.iter().map(Triangle::bounds).collect();
     let mut g = c.benchmark_group("traversal");
     g.throughput(Throughput::Elements(RAYS as u64));
+    // As the scene builds it: the wide `bvh` tests these triangles in its blocks.
+    let blocks: Vec<Option<BlockTriangle>> = tris
+        .iter()
+        .map(|t| {
+            Some(BlockTriangle {
+                v0: t.v0,
+                e1: t.e1,
+                e2: t.e2,
+            })
+        })
+        .collect();
     for kind in AccelKind::ALL {
-        let accel = Accel::build(kind, &bounds);
+        let accel = Accel::build_with_triangles(kind, &bounds, &blocks);
         g.bench_with_input(BenchmarkId::new("closest", kind), &accel, |b, accel| {
             b.iter(|| {
                 let mut stats = TraversalStats::default();

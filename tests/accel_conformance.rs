@@ -564,8 +564,8 @@ fn tests_are_counted_and_not_repeated() {
                         AccelKind::None
                             | AccelKind::Spheres
                             | AccelKind::SphereTree
+                            | AccelKind::Bvh2
                             | AccelKind::Bvh
-                            | AccelKind::Bvh8
                     );
                 if exact {
                     assert!(

@@ -288,8 +288,8 @@ fn a_thousand_moving_spheres_are_not_a_thousand_tests_per_ray() {
     assert_eq!(brute, 1000.0);
     assert!(want.iter().filter(|h| h.is_some()).count() > 100);
     for kind in [
+        AccelKind::Bvh2,
         AccelKind::Bvh,
-        AccelKind::Bvh8,
         AccelKind::Grid,
         AccelKind::Octree,
     ] {

@@ -3,13 +3,16 @@
 //!
 //! An accelerator knows nothing of what it stores: it is built from one bounding box per
 //! item and calls back into the scene to test an item against the ray (the leaf callback
-//! of tray_rust). The closed set of accelerators is the [`Accel`] enum, matched once per
-//! ray; traversal inside is monomorphised over the callback.
+//! of tray_rust). The one exception is the default `bvh` ([`WideBvh`]): told which items
+//! are plain triangles, it stores and tests those itself, eight at a time, with a kernel
+//! that computes exactly what the scalar triangle test does. The closed set of
+//! accelerators is the [`Accel`] enum, matched once per ray; traversal inside is
+//! monomorphised over the callback.
 //!
 //! Every accelerator is checked against [`BruteForce`], the reference (see `tests/`).
 
 mod brute_force;
-mod bvh;
+mod bvh2;
 mod grid;
 mod octree;
 mod sphere_tree;
@@ -17,7 +20,7 @@ mod spheres;
 pub mod wide;
 
 pub use brute_force::BruteForce;
-pub use bvh::Bvh;
+pub use bvh2::Bvh2;
 pub use grid::Grid;
 pub use octree::Octree;
 pub use sphere_tree::SphereTree;
@@ -82,13 +85,15 @@ pub enum AccelKind {
     Grid,
     /// An adaptive octree walked front to back.
     Octree,
-    /// Surface-area-heuristic bounding volume hierarchy: binary, scalar slab tests (the
-    /// reference the wide one is checked against, besides `none`).
+    /// Surface-area-heuristic bounding volume hierarchy, binary, with scalar slab tests:
+    /// the simple reference the wide one is checked and measured against.
+    Bvh2,
+    /// The default: the SAH tree collapsed into eight-wide nodes tested with SIMD (AVX2
+    /// when the CPU has it, found at run time), nearest child first, and an early-exit
+    /// any-hit query; plain triangles are stored in its leaves as blocks of eight tested
+    /// together. `bvh8` is accepted as another name for it.
     #[default]
     Bvh,
-    /// The same SAH tree collapsed into eight-wide nodes, tested with SIMD (AVX2 when the
-    /// CPU has it), nearest child first.
-    Bvh8,
 }
 
 impl AccelKind {
@@ -98,8 +103,8 @@ impl AccelKind {
         AccelKind::SphereTree,
         AccelKind::Grid,
         AccelKind::Octree,
+        AccelKind::Bvh2,
         AccelKind::Bvh,
-        AccelKind::Bvh8,
     ];
 
     pub fn name(self) -> &'static str {
@@ -109,8 +114,8 @@ impl AccelKind {
             AccelKind::SphereTree => "sphere-tree",
             AccelKind::Grid => "grid",
             AccelKind::Octree => "octree",
+            AccelKind::Bvh2 => "bvh2",
             AccelKind::Bvh => "bvh",
-            AccelKind::Bvh8 => "bvh8",
         }
     }
 }
@@ -124,6 +129,10 @@ impl fmt::Display for AccelKind {
 impl FromStr for AccelKind {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
+        if s == "bvh8" {
+            // Its name before the wide tree became the default `bvh`.
+            return Ok(AccelKind::Bvh);
+        }
         AccelKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
@@ -145,8 +154,8 @@ pub enum Accel {
     SphereTree(SphereTree),
     Grid(Grid),
     Octree(Octree),
-    Bvh(Bvh),
-    Bvh8(WideBvh),
+    Bvh2(Bvh2),
+    Bvh(WideBvh),
 }
 
 impl Accel {
@@ -169,8 +178,8 @@ impl Accel {
             AccelKind::SphereTree => Accel::SphereTree(SphereTree::build(bounds)),
             AccelKind::Grid => Accel::Grid(Grid::build(bounds)),
             AccelKind::Octree => Accel::Octree(Octree::build(bounds)),
-            AccelKind::Bvh => Accel::Bvh(Bvh::build(bounds)),
-            AccelKind::Bvh8 => Accel::Bvh8(WideBvh::build_with_triangles(bounds, triangles)),
+            AccelKind::Bvh2 => Accel::Bvh2(Bvh2::build(bounds)),
+            AccelKind::Bvh => Accel::Bvh(WideBvh::build_with_triangles(bounds, triangles)),
         }
     }
 
@@ -181,8 +190,8 @@ impl Accel {
             Accel::SphereTree(_) => AccelKind::SphereTree,
             Accel::Grid(_) => AccelKind::Grid,
             Accel::Octree(_) => AccelKind::Octree,
+            Accel::Bvh2(_) => AccelKind::Bvh2,
             Accel::Bvh(_) => AccelKind::Bvh,
-            Accel::Bvh8(_) => AccelKind::Bvh8,
         }
     }
 
@@ -202,8 +211,8 @@ impl Accel {
             Accel::SphereTree(a) => a.closest(ray, t_max, stats, test),
             Accel::Grid(a) => a.closest(ray, t_max, stats, test),
             Accel::Octree(a) => a.closest(ray, t_max, stats, test),
-            Accel::Bvh(a) => a.closest(ray, t_max, stats, test),
-            Accel::Bvh8(a) => return a.closest(ray, t_max, stats, test),
+            Accel::Bvh2(a) => a.closest(ray, t_max, stats, test),
+            Accel::Bvh(a) => return a.closest(ray, t_max, stats, test),
         };
         Closest::of_callback(t)
     }
@@ -220,8 +229,8 @@ impl Accel {
             Accel::SphereTree(a) => a.any(ray, t_max, stats, test),
             Accel::Grid(a) => a.any(ray, t_max, stats, test),
             Accel::Octree(a) => a.any(ray, t_max, stats, test),
+            Accel::Bvh2(a) => a.any(ray, t_max, stats, test),
             Accel::Bvh(a) => a.any(ray, t_max, stats, test),
-            Accel::Bvh8(a) => a.any(ray, t_max, stats, test),
         }
     }
 
@@ -233,8 +242,32 @@ impl Accel {
             Accel::SphereTree(a) => a.memory_bytes(),
             Accel::Grid(a) => a.memory_bytes(),
             Accel::Octree(a) => a.memory_bytes(),
+            Accel::Bvh2(a) => a.memory_bytes(),
             Accel::Bvh(a) => a.memory_bytes(),
-            Accel::Bvh8(a) => a.memory_bytes(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_the_default_is_the_wide_bvh_and_bvh8_is_its_old_name() {
+        for k in AccelKind::ALL {
+            assert_eq!(k.name().parse::<AccelKind>(), Ok(k));
+        }
+        assert_eq!("bvh8".parse::<AccelKind>(), Ok(AccelKind::Bvh));
+        assert_eq!(AccelKind::default(), AccelKind::Bvh);
+        assert!(matches!(
+            Accel::build(AccelKind::default(), &[]),
+            Accel::Bvh(_)
+        ));
+        assert!(matches!(Accel::build(AccelKind::Bvh2, &[]), Accel::Bvh2(_)));
+        let e = "kdtree".parse::<AccelKind>().unwrap_err();
+        assert!(
+            e.contains("`kdtree`") && e.ends_with("octree, bvh2, bvh)"),
+            "{e}"
+        );
     }
 }

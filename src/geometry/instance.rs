@@ -19,7 +19,7 @@
 
 use super::mesh::{intersect_triangle, surface_of_triangle};
 use super::{Mesh, MeshAttributes, ShapeHit, Surface};
-use crate::accel::{Accel, AccelKind, TraversalStats};
+use crate::accel::{Accel, AccelKind, BlockTriangle, TraversalStats};
 use crate::math::{Aabb, Ray};
 use std::sync::Arc;
 
@@ -42,8 +42,14 @@ impl MeshBlas {
             .map(|&i| Aabb::from_points(mesh.corners(i as usize)))
             .collect();
         let bounds = boxes.iter().fold(Aabb::EMPTY, |a, &b| a.union(b));
+        // Every item is a triangle in the mesh's space, tested by `intersect_triangle`:
+        // the wide BVH keeps them all in its triangle blocks.
+        let blocks: Vec<Option<BlockTriangle>> = triangles
+            .iter()
+            .map(|&i| Some(BlockTriangle::from_corners(mesh.corners(i as usize))))
+            .collect();
         MeshBlas {
-            accel: Accel::build(AccelKind::Bvh, &boxes),
+            accel: Accel::build_with_triangles(AccelKind::Bvh, &boxes, &blocks),
             mesh,
             triangles,
             bounds,
@@ -84,12 +90,19 @@ impl MeshInstance {
         let b = &*self.blas;
         let mut best = None;
         let mut scratch = TraversalStats::default();
-        b.accel.closest(ray, t_max, &mut scratch, |item, t_max| {
+        let c = b.accel.closest(ray, t_max, &mut scratch, |item, t_max| {
             let tri = b.triangles[item as usize];
             let hit = intersect_triangle(&b.mesh, tri, ray, t_max)?;
             best = Some(ShapeHit { part: tri, ..hit });
             Some(hit.t)
         });
+        if let Some(h) = c.triangle {
+            let part = b.triangles[h.item as usize];
+            best = Some(ShapeHit {
+                part,
+                ..ShapeHit::barycentric(c.t, h.u, h.v)
+            });
+        }
         best
     }
 

@@ -229,7 +229,12 @@ mod tests {
     #[test]
     fn counts_match_the_render_and_brute_force_tests_everything() {
         let scene = spheres(40, true);
-        for kind in [AccelKind::None, AccelKind::Bvh, AccelKind::Grid] {
+        for kind in [
+            AccelKind::None,
+            AccelKind::Bvh2,
+            AccelKind::Bvh,
+            AccelKind::Grid,
+        ] {
             let scene = scene.clone().with_accel(kind);
             let counts = count_tests(&scene);
             let out = render(&scene, &RenderOptions::default());

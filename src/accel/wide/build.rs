@@ -64,14 +64,27 @@ pub(super) struct Collapsed {
     pub items: Vec<u32>,
 }
 
-pub(super) fn build(bounds: &[Aabb]) -> Collapsed {
+/// Set in a [`PrimRef`]'s id while building when the item is tested through the callback
+/// rather than in a triangle block: such leaves are sized by the SAH, not filled to eight.
+const CALLBACK_BIT: u32 = 1 << 31;
+/// Cost of testing a leaf's triangle block, relative to one item test (one eight-lane
+/// kernel, about the cost of one box test), for the leaf-or-split decision.
+const BLOCK_COST: f32 = 1.0;
+
+/// Builds over `bounds`; `in_block(i)` says whether item `i` will be stored in its leaf's
+/// triangle block (a leaf of those is one kernel call, so it is filled up to eight).
+pub(super) fn build(bounds: &[Aabb], in_block: impl Fn(usize) -> bool) -> Collapsed {
+    assert!(
+        bounds.len() < CALLBACK_BIT as usize,
+        "at most 2^31 - 1 items"
+    );
     let mut refs: Vec<PrimRef> = bounds
         .iter()
         .enumerate()
         .filter(|(_, b)| b.is_finite() && !b.is_empty())
         .map(|(i, b)| PrimRef {
             min: b.min,
-            id: i as u32,
+            id: i as u32 | if in_block(i) { 0 } else { CALLBACK_BIT },
             max: b.max,
         })
         .collect();
@@ -85,7 +98,7 @@ pub(super) fn build(bounds: &[Aabb]) -> Collapsed {
         return out;
     }
     let root = split(&mut refs, 0, 0);
-    out.items = refs.iter().map(|r| r.id).collect();
+    out.items = refs.iter().map(|r| r.id & !CALLBACK_BIT).collect();
     out.nodes.push(Node8::EMPTY);
     match &root {
         BNode::Leaf { .. } => {
@@ -116,20 +129,38 @@ fn split(refs: &mut [PrimRef], offset: usize, depth: usize) -> BNode {
         count: refs.len() as u32,
     };
     let n = refs.len();
-    // A leaf's block is tested as one eight-lane operation, about the cost of one node
-    // test: splitting eight or fewer triangles further only adds nodes (counted on the
-    // bunny meshes: fewest node and block visits per ray at this threshold).
     if n <= MAX_LEAF {
-        return leaf(refs);
+        // A leaf's block is tested as one eight-lane operation, about the cost of one node
+        // test: splitting eight or fewer triangles further only adds nodes (counted on the
+        // bunny meshes: fewest node and block visits per ray at this threshold). Items
+        // tested one by one through the callback cost one test each: the SAH decides.
+        let callbacks = refs.iter().filter(|r| r.id & CALLBACK_BIT != 0).count();
+        if callbacks == 0 || n == 1 || depth >= SAH_MAX_DEPTH {
+            return leaf(refs);
+        }
+        let leaf_cost = callbacks as f32 + if callbacks < n { BLOCK_COST } else { 0.0 };
+        let mid = match find_split(refs, &cb, bounds.half_area()) {
+            Some(s) if s.cost < leaf_cost => partition(refs, &cb, &s),
+            _ => None,
+        };
+        let Some(mid) = mid else {
+            return leaf(refs);
+        };
+        return inner(refs, mid, offset, depth, bounds);
     }
     let mid = if depth < SAH_MAX_DEPTH {
-        match best_split(refs, &cb, bounds.half_area()) {
-            Some(mid) => mid,
-            None => median_split(refs, &cb),
-        }
+        find_split(refs, &cb, bounds.half_area())
+            .and_then(|s| partition(refs, &cb, &s))
+            .unwrap_or_else(|| median_split(refs, &cb))
     } else {
         median_split(refs, &cb)
     };
+    inner(refs, mid, offset, depth, bounds)
+}
+
+/// The inner node over `refs` split at `mid`, its children built (in parallel when big).
+fn inner(refs: &mut [PrimRef], mid: usize, offset: usize, depth: usize, bounds: Aabb) -> BNode {
+    let n = refs.len();
     let (left, right) = refs.split_at_mut(mid);
     let (a, b) = if n >= PARALLEL_MIN {
         rayon::join(
@@ -157,11 +188,19 @@ fn median_split(refs: &mut [PrimRef], cb: &Aabb) -> usize {
     mid
 }
 
-/// Partitions `refs` at the best binned SAH plane and returns the left part's length, or
-/// `None` when no plane separates the centroids (all coincide).
-fn best_split(refs: &mut [PrimRef], cb: &Aabb, parent_area: f32) -> Option<usize> {
+/// A binned SAH plane: its cost (in item tests, items counted one each) and where it is.
+struct Split {
+    cost: f32,
+    axis: usize,
+    /// The last bin of the left side.
+    bin: usize,
+    scale: f32,
+}
+
+/// The best binned SAH plane for `refs`, or `None` when no plane separates the
+/// centroids (all coincide).
+fn find_split(refs: &[PrimRef], cb: &Aabb, parent_area: f32) -> Option<Split> {
     let extent = cb.extent();
-    let n = refs.len();
     let mut bin_box = [[Aabb::EMPTY; BINS]; 3];
     let mut bin_count = [[0u32; BINS]; 3];
     let scale = Vec3::from_array(std::array::from_fn(|a| {
@@ -181,7 +220,7 @@ fn best_split(refs: &mut [PrimRef], cb: &Aabb, parent_area: f32) -> Option<usize
             bin_count[a][k] += 1;
         }
     }
-    let mut best: Option<(f32, usize, usize)> = None; // cost, axis, last bin of the left side
+    let mut best: Option<Split> = None;
     for a in 0..3 {
         if extent[a] <= 0.0 {
             continue;
@@ -205,13 +244,24 @@ fn best_split(refs: &mut [PrimRef], cb: &Aabb, parent_area: f32) -> Option<usize
             let cost = TRAVERSAL_COST
                 + (acc.half_area() * c as f32 + right_area[k + 1] * right_count[k + 1] as f32)
                     / parent_area.max(f32::MIN_POSITIVE);
-            if best.is_none_or(|(b, _, _)| cost < b) {
-                best = Some((cost, a, k));
+            if best.as_ref().is_none_or(|b| cost < b.cost) {
+                best = Some(Split {
+                    cost,
+                    axis: a,
+                    bin: k,
+                    scale: scale[a],
+                });
             }
         }
     }
-    let (_, axis, bin) = best?;
-    let (lo, s) = (cb.min[axis], scale[axis]);
+    best
+}
+
+/// Partitions `refs` at `split` and returns the left part's length, or `None` when one
+/// side would be empty.
+fn partition(refs: &mut [PrimRef], cb: &Aabb, split: &Split) -> Option<usize> {
+    let n = refs.len();
+    let (lo, s, axis, bin) = (cb.min[split.axis], split.scale, split.axis, split.bin);
     let left_of = |r: &PrimRef| ((((r.centroid()[axis] - lo) * s) as usize).min(BINS - 1)) <= bin;
     let mut i = 0;
     let mut j = n;

@@ -124,8 +124,8 @@ impl WideBvh {
     /// the block kernel reproduces), tested in its leaf's block. Items past
     /// `triangles.len()` and those with `None` go through the callback.
     pub fn build_with_triangles(bounds: &[Aabb], triangles: &[Option<BlockTriangle>]) -> Self {
-        let c = build::build(bounds);
         let tri = |i: u32| triangles.get(i as usize).copied().flatten();
+        let c = build::build(bounds, |i| tri(i as u32).is_some());
         let mut leaves = Vec::with_capacity(c.leaves.len());
         let mut items = Vec::new();
         let mut blocks = Vec::new();

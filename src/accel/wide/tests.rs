@@ -310,7 +310,7 @@ fn wide_bvh_with_triangle_blocks_finds_the_scalar_hits() {
 fn leaves_hold_at_most_eight_and_every_triangle_once() {
     let tris = soup(9, 5000);
     let bounds: Vec<Aabb> = tris.iter().map(|t| Aabb::from_points(*t)).collect();
-    let c = build::build(&bounds);
+    let c = build::build(&bounds, |_| true);
     let mut seen = vec![0u32; tris.len()];
     for &(first, count) in &c.leaves {
         assert!((1..=MAX_LEAF as u32).contains(&count));
@@ -330,6 +330,22 @@ fn leaves_hold_at_most_eight_and_every_triangle_once() {
     }
     assert_eq!(refs[0], 0);
     assert!(refs[1..].iter().all(|&n| n == 1));
+}
+
+/// Leaves of triangle blocks are filled up to eight (one kernel call whatever the count);
+/// items tested one by one get the leaves the SAH prefers, much smaller.
+#[test]
+fn block_leaves_are_full_and_callback_leaves_small() {
+    let tris = soup(13, 4000);
+    let bounds: Vec<Aabb> = tris.iter().map(|t| Aabb::from_points(*t)).collect();
+    let mean = |c: &build::Collapsed| c.items.len() as f64 / c.leaves.len() as f64;
+    let blocks = build::build(&bounds, |_| true);
+    let items = build::build(&bounds, |_| false);
+    assert!(mean(&blocks) > 5.0, "{}", mean(&blocks));
+    assert!(mean(&items) < 3.0, "{}", mean(&items));
+    assert!(blocks.leaves.iter().all(|&(_, n)| n as usize <= MAX_LEAF));
+    assert!(items.leaves.iter().all(|&(_, n)| n as usize <= MAX_LEAF));
+    assert_eq!(items.items.len(), tris.len());
 }
 
 #[test]

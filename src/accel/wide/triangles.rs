@@ -72,7 +72,7 @@ impl TriangleBvh {
         } else {
             triangles.iter().map(|t| Aabb::from_points(*t)).collect()
         };
-        let c = build::build(&bounds);
+        let c = build::build(&bounds, |_| true);
         let blocks: Vec<TriBlock> = c
             .leaves
             .par_iter()

@@ -136,7 +136,7 @@ fn scene_table(name: &str, mut desc: SceneDesc, args: &TableArgs) -> Result<(), 
     if let Some(tris) = triangles_only(&base) {
         let r = triangle_kernel(&base, &tris, side);
         println!(
-            "| bvh8 triangle kernel (bench rays) | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} |",
+            "| bvh triangle kernel (bench rays) | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} |",
             r.build_ms,
             r.memory as f64 / 1e6,
             r.primary,

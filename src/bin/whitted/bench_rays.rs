@@ -70,7 +70,7 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     );
     let bytes = bvh.memory_bytes();
     println!(
-        "bvh8 build {threads} threads: {:.1} ms (median of 3); {} nodes of 224 B, {} leaves of 320 B: {:.1} MB, {:.1} B/triangle; lanes {}",
+        "bvh build {threads} threads: {:.1} ms (median of 3); {} nodes of 224 B, {} leaves of 320 B: {:.1} MB, {:.1} B/triangle; lanes {}",
         median(&mut builds).as_secs_f64() * 1e3,
         bvh.node_count(),
         bvh.leaf_count(),

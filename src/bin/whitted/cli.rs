@@ -55,8 +55,10 @@ pub struct RenderArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub threads: Option<u32>,
-    /// Acceleration structure.
-    #[arg(long)]
+    /// Acceleration structure: none, spheres, sphere-tree, grid, octree, bvh2 (binary
+    /// BVH, scalar) or bvh (the default: 8-wide SIMD BVH; `bvh8` is the same). All give the
+    /// same image.
+    #[arg(long, value_name = "NAME")]
     pub accel: Option<AccelKind>,
     /// Also write a false-colour image of primitive intersection tests per pixel, with a
     /// colour-scale legend (a second pass over the image; any output format).

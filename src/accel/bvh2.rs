@@ -1,7 +1,8 @@
-//! `bvh`: a binary bounding volume hierarchy built with the surface area heuristic over
+//! `bvh2`: a binary bounding volume hierarchy built with the surface area heuristic over
 //! binned centroids (Wald, "On fast Construction of SAH-based Bounding Volume
 //! Hierarchies", 2007), stored as a flat array in depth-first order and traversed
-//! near child first with a small stack.
+//! near child first with a small stack and scalar slab tests. The simple reference the
+//! wide `bvh` (`wide/`) is compared with, besides `none`.
 
 use super::TraversalStats;
 use crate::math::{Aabb, Ray, Vec3};
@@ -26,12 +27,12 @@ const TRAVERSAL_COST: f32 = 1.0;
 const STACK: usize = 64;
 
 #[derive(Clone, Debug)]
-pub struct Bvh {
+pub struct Bvh2 {
     nodes: Vec<Node>,
     items: Vec<u32>,
 }
 
-impl Bvh {
+impl Bvh2 {
     pub fn build(bounds: &[Aabb]) -> Self {
         let mut items: Vec<u32> = (0..bounds.len() as u32).collect();
         let centroids: Vec<Vec3> = bounds.iter().map(|b| b.center()).collect();
