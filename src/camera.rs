@@ -20,7 +20,7 @@
 //! | `focus_distance` | number > 0 | \|look_at − position\| | distance of the plane of focus along `forward` |
 //! | `focus_on` | [x, y, z] | none | focus on this point instead (its depth along `forward`) |
 //! | `shutter` | [open, close] | [0, 1] | the time interval rays are spread over (when anything moves) |
-//! | `motion` | `{ translate = [x, y, z] }` | none | the camera (position and look_at) moves by this over the shutter |
+//! | `motion` | `{ translate = [x, y, z], rotate = [x, y, z] }` | none | over the shutter the camera (position and look_at) moves by `translate` and turns by `rotate` (degrees about x, then y, then z, as in `transform`) about its position, at a constant angular velocity; either key may be left out |
 //!
 //! Thin lens: the pinhole direction `d` (with `d·forward = 1`) meets the plane of focus at
 //! `F = position + focus_distance·d`; the ray starts at a point of the lens disk,
@@ -28,9 +28,15 @@
 //! mapped to the unit disk (Shirley–Chiu concentric map), and goes towards `F`. A point at
 //! depth `z` is therefore spread over a disk of radius
 //! `aperture·|z − focus_distance| / (z·focus_distance) · (H/2) / tan(fov/2)` pixels.
+//!
+//! Motion: at shutter fraction `f` the camera is at `position + f·translate` and its frame
+//! (`forward`, `right`, `up'`, the lens with it) is turned by `slerp(1, q, f)`, `q` the
+//! rotation `rotate` names: a point's image moves along the arc the turn implies (a roll
+//! about the view axis draws circles about the image centre).
 
 use crate::math::{Ray, Vec3};
 use crate::render::sampler::CameraSample;
+use glam::Quat;
 
 /// The thin lens, shutter and motion of a camera (the pinhole's defaults: none).
 #[derive(Clone, Debug, PartialEq)]
@@ -43,6 +49,8 @@ pub struct CameraOptics {
     pub shutter: [f32; 2],
     /// Translation of the whole camera between shutter open and close.
     pub motion: Option<Vec3>,
+    /// Rotation of the camera about its position between shutter open and close.
+    pub rotation: Option<Quat>,
 }
 
 impl Default for CameraOptics {
@@ -52,6 +60,7 @@ impl Default for CameraOptics {
             focus_distance: None,
             shutter: [0.0, 1.0],
             motion: None,
+            rotation: None,
         }
     }
 }
@@ -125,6 +134,10 @@ pub struct Camera {
     up_unit: Vec3,
     shutter: [f32; 2],
     motion: Vec3,
+    /// Total turn over the shutter (identity: none).
+    rotation: Quat,
+    /// `rotation` is not the identity.
+    turning: bool,
 }
 
 impl Camera {
@@ -149,13 +162,19 @@ impl Camera {
             return Err(CameraError::BadShutter);
         }
         let motion = optics.motion.unwrap_or(Vec3::ZERO);
-        if !motion.is_finite() {
+        let rotation = match optics.rotation.unwrap_or(Quat::IDENTITY) {
+            q if q.is_normalized() => q,
+            q => q.normalize(),
+        };
+        if !motion.is_finite() || !rotation.is_finite() {
             return Err(CameraError::BadShutter);
         }
         c.lens_radius = optics.aperture;
         c.focus_distance = focus;
         c.shutter = optics.shutter;
         c.motion = motion;
+        c.rotation = rotation;
+        c.turning = rotation != Quat::IDENTITY;
         Ok(c)
     }
 
@@ -165,7 +184,8 @@ impl Camera {
             aperture: self.lens_radius,
             focus_distance: self.has_lens().then_some(self.focus_distance),
             shutter: self.shutter,
-            motion: self.is_moving().then_some(self.motion),
+            motion: (self.motion != Vec3::ZERO).then_some(self.motion),
+            rotation: self.is_turning().then_some(self.rotation),
         }
     }
 
@@ -174,9 +194,14 @@ impl Camera {
         self.lens_radius > 0.0
     }
 
-    /// Whether the camera itself moves during the shutter.
+    /// Whether the camera itself moves (or turns) during the shutter.
     pub fn is_moving(&self) -> bool {
-        self.motion != Vec3::ZERO
+        self.motion != Vec3::ZERO || self.is_turning()
+    }
+
+    /// Whether the camera turns during the shutter.
+    pub fn is_turning(&self) -> bool {
+        self.turning
     }
 
     /// `[open, close]`.
@@ -199,6 +224,9 @@ impl Camera {
     /// otherwise time 0. A pinhole's ray is [`Camera::ray`]'s, bit for bit.
     #[inline]
     pub fn generate(&self, i: u32, j: u32, s: &CameraSample, timed: bool) -> Ray {
+        if timed && self.turning {
+            return self.generate_turning(i, j, s);
+        }
         let (sx, sy) = s.film;
         let u = 2.0 * (i as f32 + sx) * self.inv_width - 1.0;
         let v = 1.0 - 2.0 * (j as f32 + sy) * self.inv_height;
@@ -212,6 +240,37 @@ impl Camera {
             let (lx, ly) = concentric_disk(s.lens);
             let focus = origin + d * self.focus_distance;
             let o = origin + (self.right_unit * lx + self.up_unit * ly) * self.lens_radius;
+            Ray {
+                origin: o,
+                dir: (focus - o).normalize(),
+                time,
+            }
+        } else {
+            Ray {
+                origin,
+                dir: d.normalize(),
+                time,
+            }
+        }
+    }
+
+    /// [`Camera::generate`] for a camera that turns during the shutter: the frame (and
+    /// the lens with it) turned by the fraction of the rotation the sample's time reached.
+    /// Kept apart so that still and translating cameras run the code they ran before.
+    #[inline(never)]
+    fn generate_turning(&self, i: u32, j: u32, s: &CameraSample) -> Ray {
+        let (sx, sy) = s.film;
+        let u = 2.0 * (i as f32 + sx) * self.inv_width - 1.0;
+        let v = 1.0 - 2.0 * (j as f32 + sy) * self.inv_height;
+        let q = Quat::IDENTITY.slerp(self.rotation, s.time);
+        let d = q * (self.forward + self.right * u + self.up * v);
+        let origin = self.origin + self.motion * s.time;
+        let time = self.time_at(s.time);
+        if self.lens_radius > 0.0 {
+            let (lx, ly) = concentric_disk(s.lens);
+            let focus = origin + d * self.focus_distance;
+            let lens = q * (self.right_unit * lx + self.up_unit * ly);
+            let o = origin + lens * self.lens_radius;
             Ray {
                 origin: o,
                 dir: (focus - o).normalize(),
@@ -257,6 +316,8 @@ impl Camera {
             up_unit: up,
             shutter: [0.0, 1.0],
             motion: Vec3::ZERO,
+            rotation: Quat::IDENTITY,
+            turning: false,
         })
     }
 
@@ -357,6 +418,40 @@ mod tests {
             Camera::with_optics(&CameraDesc::default(), &bad, 4, 4),
             Err(CameraError::BadShutter)
         );
+    }
+
+    #[test]
+    fn turning_camera_turns_its_rays_by_the_fraction_of_the_shutter() {
+        // A quarter turn about y over the shutter [0, 2] from z = −5 looking at +z.
+        let optics = CameraOptics {
+            shutter: [0.0, 2.0],
+            rotation: Some(Quat::from_rotation_y(std::f32::consts::FRAC_PI_2)),
+            aperture: 0.5,
+            focus_distance: Some(4.0),
+            ..CameraOptics::default()
+        };
+        let cam = Camera::with_optics(&CameraDesc::default(), &optics, 5, 5).unwrap();
+        assert!(cam.is_moving() && cam.is_turning());
+        let centre = sample((0.5, 0.5), (0.5, 0.5), 0.5);
+        let r = cam.generate(2, 2, &centre, true);
+        // Halfway: 45° from +z towards +x, from the unmoved position, at time 1.
+        let c = std::f32::consts::FRAC_1_SQRT_2;
+        assert!((r.dir - Vec3::new(c, 0.0, c)).length() < 1e-6, "{}", r.dir);
+        assert_eq!((r.origin, r.time), (Vec3::new(0.0, 0.0, -5.0), 1.0));
+        // Any lens ray of the centre pixel meets the turned plane of focus at the turned
+        // focus point; the lens disk turned with the frame (its rays start on it).
+        let focus = Vec3::new(0.0, 0.0, -5.0) + Vec3::new(c, 0.0, c) * 4.0;
+        let lens = cam.generate(2, 2, &sample((0.5, 0.5), (0.9, 0.2), 0.5), true);
+        let off = lens.origin - Vec3::new(0.0, 0.0, -5.0);
+        assert!(off.dot(Vec3::new(c, 0.0, c)).abs() < 1e-6 && off.length() > 0.1);
+        let t = (focus - lens.origin).length();
+        assert!((lens.at(t) - focus).length() < 1e-5);
+        // At the close the quarter turn is complete; untimed rays do not turn.
+        let end = cam.generate(2, 2, &sample((0.5, 0.5), (0.5, 0.5), 1.0), true);
+        assert!((end.dir - Vec3::X).length() < 1e-6, "{}", end.dir);
+        let still = cam.generate(2, 2, &centre, false);
+        assert!((still.dir - Vec3::Z).length() < 1e-6);
+        assert_eq!(cam.optics().rotation, optics.rotation);
     }
 
     #[test]

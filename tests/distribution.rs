@@ -401,6 +401,72 @@ fn moving_sphere_streak_length_is_velocity_times_shutter() {
 }
 
 #[test]
+fn a_rolling_camera_draws_a_point_s_streak_along_its_arc() {
+    // The camera at the origin looks along +z and rolls a quarter turn about its view axis
+    // over the shutter. A small glowing sphere off the axis then streaks along a quarter
+    // circle about the image centre: at shutter fraction f it is where the camera turned
+    // by f·90° sees it.
+    const W: u32 = 96;
+    let fov = 60f32;
+    let tan_half = (fov.to_radians() * 0.5).tan();
+    let (centre, rho) = (Vec3::new(2.0, 1.5, 10.0), 0.12f32);
+    let turn = std::f32::consts::FRAC_PI_2;
+    let mut d = SceneDesc::default();
+    d.render.width = W;
+    d.render.height = W;
+    d.render.samples = 64;
+    d.camera = camera(Vec3::ZERO, Vec3::Z, fov);
+    d.optics.rotation = Some(glam::Quat::from_rotation_z(turn));
+    let m = d.add_material(glowing());
+    d.add_object(Sphere::new(centre, rho), m);
+    let scene = Scene::build(d).unwrap();
+    assert!(scene.has_motion());
+    let img = render(&scene, &RenderOptions::default()).image;
+    // Where the sphere's centre is seen at fraction f: the camera frame turned by f·turn
+    // sees the point turned back; right = forward × up = −x, up' = +y.
+    let seen = |f: f32| {
+        let p = glam::Quat::from_rotation_z(f * turn).inverse() * centre;
+        let (u, v) = (-p.x / p.z / tan_half, p.y / p.z / tan_half);
+        glam::Vec2::new((u + 1.0) * 0.5 * W as f32, (1.0 - v) * 0.5 * W as f32)
+    };
+    let arc: Vec<glam::Vec2> = (0..=2000).map(|k| seen(k as f32 / 2000.0)).collect();
+    let scale = 0.5 * W as f32 / tan_half; // pixels per tan unit
+    let dist = centre.length();
+    let cos_a = centre.z / dist;
+    let r_px = rho / dist / cos_a.powi(2) * scale; // the image's larger (radial) semi-axis
+    let mut lit_sum = 0.0f64;
+    for y in 0..W {
+        for x in 0..W {
+            let v = img.get(x, y).x;
+            lit_sum += v as f64;
+            if v > 0.0 {
+                let c = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                let near = arc.iter().map(|a| a.distance(c)).fold(f32::MAX, f32::min);
+                assert!(
+                    near <= r_px + 0.75,
+                    "pixel ({x}, {y}) lit {near} px off the arc"
+                );
+            }
+        }
+    }
+    for k in 1..8 {
+        let p = seen(k as f32 / 8.0);
+        let v = img.get(p.x as u32, p.y as u32).x;
+        assert!(v > 0.0, "the arc at {k}/8 ({p}) is dark");
+    }
+    // A chord (as a translating camera would draw) is not the arc: its middle is dark.
+    let (a, b) = (seen(0.0), seen(1.0));
+    let mid = (a + b) * 0.5;
+    assert!(mid.distance(seen(0.5)) > 4.0 * r_px);
+    assert_eq!(img.get(mid.x as u32, mid.y as u32).x, 0.0);
+    // The sphere keeps its distance from the axis, so its image keeps its area: the streak
+    // holds π·(ρ/d)²/cos³α tan units² of brightness in all (α: its angle off the axis).
+    let area = std::f64::consts::PI * ((rho / dist) as f64).powi(2) / (cos_a as f64).powi(3)
+        * (scale as f64).powi(2);
+    assert!((lit_sum / area - 1.0).abs() < 0.03, "{lit_sum} vs {area}");
+}
+
+#[test]
 fn moving_objects_are_hit_where_their_time_puts_them() {
     // A ray at time t hits the sphere moved by v·t; bounds over the shutter do not clip it.
     let mut d = SceneDesc::default();
@@ -811,7 +877,7 @@ look_at = [0, 0, 0]
 aperture = 0.1
 focus_on = [1, 2, 3]
 shutter = [0.5, 1.5]
-motion = { translate = [1, 0, 0] }
+motion = { translate = [1, 0, 0], rotate = [0, 0, 30] }
 [[lights]]
 type = "spot"
 position = [0, 5, 0]
@@ -844,6 +910,12 @@ motion = { keyframes = [{ time = 0, translate = [0, 0, 0] }, { time = 1, rotate 
     assert_eq!(d.optics.focus_distance, Some(8.0));
     assert_eq!(d.optics.shutter, [0.5, 1.5]);
     assert_eq!(d.optics.motion, Some(Vec3::X));
+    let roll = d.optics.rotation.expect("camera rotate");
+    assert!(
+        roll.dot(glam::Quat::from_rotation_z(30f32.to_radians()))
+            .abs()
+            > 1.0 - 1e-6
+    );
     assert_eq!(d.extended_lights.len(), 3);
     assert_eq!(d.moving.len(), 1);
     assert!(d.objects.is_empty());
@@ -961,6 +1033,9 @@ fn bad_distribution_keys_are_located_errors() {
         (format!("{cam}focus_on = [0, 0, -9]\n"), "not in front"),
         (format!("{cam}shutter = [1, 0]\n"), "closes (0) before it opens (1)"),
         (format!("{cam}motion = {{ translat = [1, 0, 0] }}\n"), "did you mean `translate`"),
+        (format!("{cam}motion = {{}}\n"), "`translate`"),
+        (format!("{cam}motion = {{ rotate = [0, 200, 0] }}\n"), "within (-180, 180)"),
+        (format!("{cam}motion = {{ rotate = [0, 1] }}\n"), "array of 3 numbers"),
         (format!("{cam}apperture = 1\n"), "did you mean `aperture`"),
         ("[[lights]]\ntype = \"spot\"\nposition = [0, 0, 0]\n".into(), "`direction`"),
         (

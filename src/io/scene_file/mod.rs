@@ -19,6 +19,7 @@ use crate::scene::{MAX_PIXELS, RenderSettings, SceneDesc};
 use crate::shading::{
     AreaLight, AreaShape, DirectionalLight, ExtendedLight, Falloff, Light, PointLight, SpotLight,
 };
+use glam::Quat;
 use reader::{Result, Source, Table, array, fmt_vec, numbers};
 use std::path::Path;
 use toml::de::DeTable;
@@ -236,13 +237,40 @@ fn read_optics(t: &Table, c: &CameraDesc) -> Result<CameraOptics> {
             [s[0], s[1]]
         }
     };
-    let motion = match t.get("motion") {
-        None => None,
+    let (motion, rotation) = match t.get("motion") {
+        None => (None, None),
         Some(v) => {
             let m = Table::new(t.src, v, "camera motion")?;
-            let tr = m.req_vec3("translate")?;
+            let tr = m
+                .get("translate")
+                .map(|v| reader::vec3(t.src, v, "translate"));
+            let rot = m.get("rotate").map(|v| reader::vec3(t.src, v, "rotate"));
             m.finish()?;
-            Some(tr)
+            if tr.is_none() && rot.is_none() {
+                return Err(m.missing(
+                    "translate",
+                    "[x, y, z] moved over the shutter, and/or `rotate` [x, y, z] degrees",
+                ));
+            }
+            let rot = rot.transpose()?;
+            if let Some(r) = rot.filter(|r| r.abs().max_element() >= 180.0) {
+                let span = m.get("rotate").map_or(m.header_span(), |v| v.span());
+                return Err(m
+                    .error(
+                        span,
+                        format!(
+                            "camera `rotate` {} must be within (-180, 180) degrees per axis",
+                            fmt_vec(r)
+                        ),
+                    )
+                    .with_help("the camera turns the shortest way to the orientation named"));
+            }
+            let rotation = rot.map(|r| {
+                Quat::from_rotation_z(r.z.to_radians())
+                    * Quat::from_rotation_y(r.y.to_radians())
+                    * Quat::from_rotation_x(r.x.to_radians())
+            });
+            (tr.transpose()?, rotation)
         }
     };
     Ok(CameraOptics {
@@ -250,6 +278,7 @@ fn read_optics(t: &Table, c: &CameraDesc) -> Result<CameraOptics> {
         focus_distance,
         shutter,
         motion,
+        rotation,
     })
 }
 
