@@ -256,6 +256,123 @@ fn adaptive_sampling_antialiases_edges_for_a_fraction_of_the_rays() {
     assert!(counts.traced < reference.stats.primary / 2, "{counts:?}");
 }
 
+/// A 4×1 image whose left part, up to x = 2.3 pixels, sees a glowing wall (1) and the
+/// rest the background (0), sampled adaptively to depth 1 (a pixel splits into four).
+fn adaptive_edge(filter: Filter) -> Scene {
+    let mut d = SceneDesc::default();
+    d.render.width = 4;
+    d.render.height = 1;
+    d.render.filter = filter;
+    d.render.adaptive = Some(whitted::render::adaptive::Adaptive {
+        threshold: 0.1,
+        max_depth: 1,
+    });
+    let fov = 10f32;
+    d.camera = camera(Vec3::ZERO, Vec3::Z, fov);
+    let m = d.add_material(glowing());
+    // Image x ↦ u = 2x/4 − 1; at depth z the world x is −u·tan(fov/2)·4·z (+x is on the
+    // left), so x < 2.3 is world x > −0.15·4·tan(fov/2)·z.
+    let z = 10.0;
+    let edge = -0.15 * 4.0 * (fov.to_radians() * 0.5).tan() * z;
+    d.add_object(
+        Triangle::new(
+            [
+                Vec3::new(edge, -100.0, z),
+                Vec3::new(edge, 100.0, z),
+                Vec3::new(200.0, 0.0, z),
+            ],
+            None,
+        ),
+        m,
+    );
+    Scene::build(d).unwrap()
+}
+
+#[test]
+fn adaptive_squares_are_splatted_through_the_filter_by_hand_computed_weights() {
+    // Pixels 0, 1 (corners all 1) and 3 (all 0) stay whole: one square each, at the pixel
+    // centre, area 1. Pixel 2's corners differ (1 at x = 2, 0 at x = 3): its four squares
+    // (area ¼, centres x = 2.25, 2.75 and y = 0.25, 0.75) are 1-and-0 (mean ½) on the left
+    // and 0 on the right. A tent of radius 1 weighs a square by (1 − |dx|)(1 − |dy|)·area:
+    // pixel 1 (centre 1.5): (1 + 2·¼·¾·¼·½) / (1 + 2·¼·¾·¼) = 1.046875 / 1.09375;
+    // pixel 2: (2·¾·¾·¼·½) / (4·¾·¾·¼) = ¼; pixel 0: 1 (its neighbour's centre is 1 away);
+    // pixel 3: 0.
+    let tent = adaptive_edge(Filter::new(FilterKind::Tent, 1.0));
+    let out = render(&tent, &RenderOptions::default());
+    let v: Vec<f32> = out.image.pixels.iter().map(|p| p.x).collect();
+    let expect = [1.0, 1.046875 / 1.09375, 0.25, 0.0];
+    for (k, (a, b)) in v.iter().zip(expect).enumerate() {
+        assert!((a - b).abs() < 1e-6, "pixel {k}: {a} vs {b}");
+    }
+    // Corners 5 × 2, plus pixel 2's 5 new ones; against 4 pixels × 5 at full depth.
+    let counts = out.adaptive.expect("adaptive counts with a filter");
+    assert_eq!((counts.traced, counts.uniform), (15, 30));
+    // The box of radius ½ through the same splat path (a hair wider, so the renderer
+    // splats) is the plain adaptive average: pixel 2 = mean of its squares = ¼.
+    let plain = render(&adaptive_edge(Filter::default()), &RenderOptions::default());
+    let boxed = render(
+        &adaptive_edge(Filter::new(FilterKind::Box, 0.5001)),
+        &RenderOptions::default(),
+    );
+    let plain: Vec<f32> = plain.image.pixels.iter().map(|p| p.x).collect();
+    assert_eq!(plain, [1.0, 1.0, 0.25, 0.0]);
+    for (a, b) in boxed.image.pixels.iter().zip(&plain) {
+        assert!((a.x - b).abs() < 1e-6, "{} vs {b}", a.x);
+    }
+}
+
+#[test]
+fn filtered_adaptive_images_do_not_depend_on_tiles_or_threads() {
+    let mut d = parse_scene(
+        whitted::scene::default_scene_toml(),
+        std::path::Path::new("default.toml"),
+    )
+    .unwrap();
+    d.render.width = 40;
+    d.render.height = 23;
+    d.render.filter = Filter::new(FilterKind::Mitchell, 2.0);
+    d.render.adaptive = Some(whitted::render::adaptive::Adaptive {
+        threshold: 0.05,
+        max_depth: 2,
+    });
+    let scene = Scene::build(d).unwrap();
+    let bits = |tile: u32, threads: usize| {
+        let o = RenderOptions {
+            tile: Some(tile),
+            threads: Some(threads),
+            ..RenderOptions::default()
+        };
+        let out = render(&scene, &o);
+        let px: Vec<[u32; 3]> = out
+            .image
+            .pixels
+            .iter()
+            .map(|p| p.to_array().map(f32::to_bits))
+            .collect();
+        (px, out.adaptive.unwrap())
+    };
+    let (a, ca) = bits(16, 1);
+    let (b, cb) = bits(3, 2);
+    let (c, cc) = bits(7, 3);
+    assert!(a == b && b == c, "the image depends on the tiling");
+    // Tiles trace their own corners, so only the pixels' rays agree, not the totals.
+    assert!(ca.traced > 0 && cb.traced >= ca.traced && cc.traced >= ca.traced);
+    // And the filter did something: not the plain adaptive image.
+    let mut plain = scene.clone();
+    plain.settings.filter = Filter::default();
+    let p = render(&plain, &RenderOptions::default()).image;
+    let differ = a
+        .iter()
+        .zip(&p.pixels)
+        .filter(|(x, y)| **x != y.to_array().map(f32::to_bits))
+        .count();
+    assert!(
+        differ > a.len() / 4,
+        "{differ} of {} pixels filtered",
+        a.len()
+    );
+}
+
 // ---------------------------------------------------------------------------------------
 // Depth of field
 
@@ -870,6 +987,7 @@ fn distribution_keys_parse_into_the_scene() {
 [render]
 samples = "adaptive"
 adaptive = { threshold = 0.2, max_depth = 2 }
+filter = "gaussian"
 transparent_shadows = true
 [camera]
 position = [0, 0, -5]
@@ -904,6 +1022,7 @@ motion = { keyframes = [{ time = 0, translate = [0, 0, 0] }, { time = 1, rotate 
     .unwrap();
     let a = d.render.adaptive.unwrap();
     assert_eq!((a.threshold, a.max_depth), (0.2, 2));
+    assert_eq!(d.render.filter, Filter::new(FilterKind::Gaussian, 1.5));
     assert!(d.render.transparent_shadows);
     assert_eq!(d.optics.aperture, 0.1);
     // The depth of [1, 2, 3] along the view direction (+z) from z = −5.
@@ -1024,10 +1143,6 @@ fn bad_distribution_keys_are_located_errors() {
         ("[render]\nsampler = \"halton\"\n".into(), "unknown sampler `halton`"),
         ("[render]\nfilter = \"lanczos\"\n".into(), "unknown filter"),
         ("[render]\nfilter_radius = 0\n".into(), "must be > 0"),
-        (
-            "[render]\nsamples = \"adaptive\"\nfilter = \"tent\"\n".into(),
-            "takes no `filter`",
-        ),
         (format!("{cam}aperture = -1\n"), "must be >= 0"),
         (format!("{cam}focus_distance = 2\nfocus_on = [0, 0, 0]\n"), "not both"),
         (format!("{cam}focus_on = [0, 0, -9]\n"), "not in front"),

@@ -8,6 +8,12 @@
 //! `[render] samples = "adaptive"` turns it on, with `[render.adaptive]` `threshold` (0.1)
 //! and `max_depth` (3, at most 6). The render summary says how many rays it traced
 //! against what subdividing every pixel to `max_depth` would have cost.
+//!
+//! With a reconstruction filter other than the pixel box, each final (leaf) square is a
+//! sample of its mean colour at its centre, weighted by its area: it is splatted into every
+//! pixel whose centre lies within the filter's radius, and a pixel is
+//! `Σ w·area·L / Σ w·area` over the squares around it (the renderer's splat path). The box
+//! of radius ½ gives back the area-weighted mean of the pixel's own squares.
 
 use super::RayStats;
 use super::integrator::{MediumStack, Whitted};
@@ -59,13 +65,15 @@ impl std::ops::AddAssign for AdaptiveStats {
     }
 }
 
-/// Renders the pixels `[x0, x1) × [y0, y1)` adaptively, row by row.
+/// Renders the pixels `[x0, x1) × [y0, y1)` adaptively, row by row. `leaf` is told each
+/// final square: its centre in image pixels, its area in pixels², its mean colour.
 pub fn render_tile(
     scene: &Scene,
     integrator: &Whitted,
     (x0, y0, x1, y1): (u32, u32, u32, u32),
     a: &Adaptive,
     stats: &mut RayStats,
+    leaf: &mut impl FnMut((f32, f32), f32, Color),
 ) -> (Vec<Color>, AdaptiveStats) {
     let depth = a.max_depth.min(MAX_DEPTH);
     let g = 1u32 << depth;
@@ -92,11 +100,12 @@ pub fn render_tile(
             cache[g as usize * side + g as usize] = Some(corners[(j + 1) * (tw + 1) + i + 1]);
             let mut pixel = Pixel {
                 base: ((x0 + i as u32) * g, (y0 + j as u32) * g),
+                g,
                 side,
                 cache: &mut cache,
                 threshold: a.threshold,
             };
-            pixels.push(pixel.square(0, 0, g, &mut |gx, gy| corner(gx, gy, stats)));
+            pixels.push(pixel.square(0, 0, g, &mut |gx, gy| corner(gx, gy, stats), leaf));
         }
     }
     let per_pixel = (side * side - 4) as u64;
@@ -111,6 +120,8 @@ pub fn render_tile(
 struct Pixel<'c> {
     /// The pixel's top-left corner in fine-grid units of the whole image.
     base: (u32, u32),
+    /// Fine-grid points per pixel.
+    g: u32,
     side: usize,
     cache: &'c mut [Option<Color>],
     threshold: f32,
@@ -127,13 +138,15 @@ impl Pixel<'_> {
         c
     }
 
-    /// The mean over the square with top-left corner `(lx, ly)` and edge `size` (fine units).
+    /// The mean over the square with top-left corner `(lx, ly)` and edge `size` (fine
+    /// units); each final square is also given to `leaf`.
     fn square(
         &mut self,
         lx: u32,
         ly: u32,
         size: u32,
         trace: &mut impl FnMut(u32, u32) -> Color,
+        leaf: &mut impl FnMut((f32, f32), f32, Color),
     ) -> Color {
         let c = [
             self.get(lx, ly, trace),
@@ -144,13 +157,22 @@ impl Pixel<'_> {
         let lo = c[0].min(c[1]).min(c[2].min(c[3]));
         let hi = c[0].max(c[1]).max(c[2].max(c[3]));
         if size == 1 || (hi - lo).max_element() <= self.threshold {
-            return (c[0] + c[1] + c[2] + c[3]) * 0.25;
+            let mean = (c[0] + c[1] + c[2] + c[3]) * 0.25;
+            let inv = 1.0 / self.g as f32;
+            let half = 0.5 * size as f32;
+            let centre = (
+                (self.base.0 as f32 + lx as f32 + half) * inv,
+                (self.base.1 as f32 + ly as f32 + half) * inv,
+            );
+            let edge = size as f32 * inv;
+            leaf(centre, edge * edge, mean);
+            return mean;
         }
         let h = size / 2;
-        let sum = self.square(lx, ly, h, trace)
-            + self.square(lx + h, ly, h, trace)
-            + self.square(lx, ly + h, h, trace)
-            + self.square(lx + h, ly + h, h, trace);
+        let sum = self.square(lx, ly, h, trace, leaf)
+            + self.square(lx + h, ly, h, trace, leaf)
+            + self.square(lx, ly + h, h, trace, leaf)
+            + self.square(lx + h, ly + h, h, trace, leaf);
         sum * 0.25
     }
 }

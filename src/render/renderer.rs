@@ -10,9 +10,12 @@
 //!   every pixel within the radius, in this tile or the next. Splats are summed in 32.32
 //!   fixed point, whose addition is exact and so order-free: the image is the same bit for
 //!   bit for any tiling and thread count;
-//! - **adaptive** (`samples = "adaptive"`, [`super::adaptive`]).
+//! - **adaptive** (`samples = "adaptive"`, [`super::adaptive`]): with the box filter each
+//!   pixel is the area-weighted mean of its own squares; with any other filter each final
+//!   square is splatted like a sample (weighted by its area too), as in the filtered mode.
 
 use super::adaptive::{self, AdaptiveStats};
+use super::filter::Filter;
 use super::{Image, MediumStack, RayStats, Whitted, sampler};
 use crate::math::Color;
 use crate::scene::Scene;
@@ -65,6 +68,8 @@ enum TileOut {
     Splats(Splats),
     /// Its pixels, row by row, and what adaptive sampling traced.
     Adaptive(Vec<Color>, AdaptiveStats),
+    /// Adaptive sampling's squares splatted through a filter, and what it traced.
+    AdaptiveSplats(Splats, AdaptiveStats),
 }
 
 /// A finished tile: its corner, what it produced, and what tracing it cost.
@@ -118,6 +123,13 @@ fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
                 }
                 sp.add_to(&mut film, w);
             }
+            TileOut::AdaptiveSplats(sp, a) => {
+                *adaptive.get_or_insert_with(AdaptiveStats::default) += a;
+                if film.is_empty() {
+                    film = vec![[0; 4]; w as usize * h as usize];
+                }
+                sp.add_to(&mut film, w);
+            }
         }
     }
     if !film.is_empty() {
@@ -145,10 +157,23 @@ fn render_tile(scene: &Scene, (x0, y0, x1, y1): (u32, u32, u32, u32)) -> (TileOu
     let s = &scene.settings;
     let integrator = Whitted::new(scene);
     let mut stats = RayStats::default();
+    let rect = (x0, y0, x1, y1);
     if let Some(a) = &s.adaptive {
-        let (pixels, counts) =
-            adaptive::render_tile(scene, &integrator, (x0, y0, x1, y1), a, &mut stats);
-        return (TileOut::Adaptive(pixels, counts), stats);
+        if s.filter.is_pixel_box() {
+            let (pixels, counts) =
+                adaptive::render_tile(scene, &integrator, rect, a, &mut stats, &mut |_, _, _| {});
+            return (TileOut::Adaptive(pixels, counts), stats);
+        }
+        let mut splats = Splats::new(scene, rect);
+        let (_, counts) = adaptive::render_tile(
+            scene,
+            &integrator,
+            rect,
+            a,
+            &mut stats,
+            &mut |at, area, c| splats.splat(s.filter, at, c, area),
+        );
+        return (TileOut::AdaptiveSplats(splats, counts), stats);
     }
     if !s.filter.is_pixel_box() {
         let splats = splat_tile(scene, &integrator, (x0, y0, x1, y1), &mut stats);
@@ -233,16 +258,78 @@ fn resolve(acc: &[i64; 4]) -> Color {
     )
 }
 
-/// Weighted radiance and weight sums over a rectangle of the image.
+/// Weighted radiance and weight sums over a rectangle of the image: a tile grown by the
+/// filter's reach, clipped to the image.
 struct Splats {
     x0: u32,
     y0: u32,
     w: u32,
     h: u32,
     acc: Vec<[i64; 4]>,
+    /// Per-axis filter weights of the splat being added.
+    wx: Vec<f32>,
+    wy: Vec<f32>,
 }
 
 impl Splats {
+    /// Empty sums over the tile `[x0, x1) × [y0, y1)` grown by the scene's filter reach.
+    fn new(scene: &Scene, (x0, y0, x1, y1): (u32, u32, u32, u32)) -> Splats {
+        let s = &scene.settings;
+        let reach = s.filter.reach();
+        let (ax0, ay0) = (x0.saturating_sub(reach), y0.saturating_sub(reach));
+        let (ax1, ay1) = ((x1 + reach).min(s.width), (y1 + reach).min(s.height));
+        let (w, h) = (ax1 - ax0, ay1 - ay0);
+        let span = 2 * reach as usize + 1;
+        Splats {
+            x0: ax0,
+            y0: ay0,
+            w,
+            h,
+            acc: vec![[0i64; 4]; (w * h) as usize],
+            wx: vec![0.0; span],
+            wy: vec![0.0; span],
+        }
+    }
+
+    /// Adds colour `c` seen at image position `(px, py)` (pixels), weighted by `scale`
+    /// times the filter, to every pixel whose centre lies within the filter's radius:
+    /// `|p − (q + ½)| < r`.
+    #[inline]
+    fn splat(&mut self, filter: Filter, (px, py): (f32, f32), c: Color, scale: f32) {
+        let r = filter.radius;
+        let (ax0, ay0, aw) = (self.x0, self.y0, self.w);
+        let (ax1, ay1) = (self.x0 + self.w, self.y0 + self.h);
+        let lo = |p: f32, a0: u32| ((p - 0.5 - r).floor().max(0.0) as u32).max(a0);
+        let hi = |p: f32, a1: u32| (((p - 0.5 + r).floor() + 1.0).max(0.0) as u32).min(a1);
+        let (qx0, qy0) = (lo(px, ax0), lo(py, ay0));
+        let (qx1, qy1) = (hi(px, ax1), hi(py, ay1));
+        let (wx, wy) = (&mut self.wx, &mut self.wy);
+        for (k, qx) in (qx0..qx1).enumerate() {
+            wx[k] = filter.weight_1d(px - (qx as f32 + 0.5));
+        }
+        for (k, qy) in (qy0..qy1).enumerate() {
+            wy[k] = filter.weight_1d(py - (qy as f32 + 0.5));
+        }
+        for (ky, qy) in (qy0..qy1).enumerate() {
+            if wy[ky] == 0.0 {
+                continue;
+            }
+            let row = ((qy - ay0) * aw) as usize;
+            for (kx, qx) in (qx0..qx1).enumerate() {
+                let wgt = wx[kx] * wy[ky] * scale;
+                if wgt == 0.0 {
+                    continue;
+                }
+                let a = &mut self.acc[row + (qx - ax0) as usize];
+                let v = c * wgt;
+                a[0] += fixed(v.x);
+                a[1] += fixed(v.y);
+                a[2] += fixed(v.z);
+                a[3] += fixed(wgt);
+            }
+        }
+    }
+
     fn add_to(&self, film: &mut [[i64; 4]], width: u32) {
         for j in 0..self.h {
             for i in 0..self.w {
@@ -265,61 +352,17 @@ fn splat_tile(
 ) -> Splats {
     let s = &scene.settings;
     let filter = s.filter;
-    let reach = filter.reach();
-    let r = filter.radius;
-    let (w, h) = (s.width, s.height);
-    let (ax0, ay0) = (x0.saturating_sub(reach), y0.saturating_sub(reach));
-    let (ax1, ay1) = ((x1 + reach).min(w), (y1 + reach).min(h));
-    let (aw, ah) = (ax1 - ax0, ay1 - ay0);
-    let mut acc = vec![[0i64; 4]; (aw * ah) as usize];
+    let mut splats = Splats::new(scene, (x0, y0, x1, y1));
     let n = s.samples.max(1);
     let media = MediumStack::default();
-    let span = 2 * reach as usize + 1;
-    let mut wx = vec![0.0f32; span];
-    let mut wy = vec![0.0f32; span];
     for y in y0..y1 {
         for x in x0..x1 {
             for_each_primary_sample(scene, x, y, n, |ray, (sx, sy)| {
                 stats.primary += 1;
                 let c = integrator.trace(ray, 0, &media, stats);
-                let (px, py) = (x as f32 + sx, y as f32 + sy);
-                // Only pixels whose centre lies within the radius: |p − (q + ½)| < r.
-                let lo = |p: f32, a0: u32| ((p - 0.5 - r).floor().max(0.0) as u32).max(a0);
-                let hi = |p: f32, a1: u32| (((p - 0.5 + r).floor() + 1.0).max(0.0) as u32).min(a1);
-                let (qx0, qy0) = (lo(px, ax0), lo(py, ay0));
-                let (qx1, qy1) = (hi(px, ax1), hi(py, ay1));
-                for (k, qx) in (qx0..qx1).enumerate() {
-                    wx[k] = filter.weight_1d(px - (qx as f32 + 0.5));
-                }
-                for (k, qy) in (qy0..qy1).enumerate() {
-                    wy[k] = filter.weight_1d(py - (qy as f32 + 0.5));
-                }
-                for (ky, qy) in (qy0..qy1).enumerate() {
-                    if wy[ky] == 0.0 {
-                        continue;
-                    }
-                    let row = ((qy - ay0) * aw) as usize;
-                    for (kx, qx) in (qx0..qx1).enumerate() {
-                        let wgt = wx[kx] * wy[ky];
-                        if wgt == 0.0 {
-                            continue;
-                        }
-                        let a = &mut acc[row + (qx - ax0) as usize];
-                        let v = c * wgt;
-                        a[0] += fixed(v.x);
-                        a[1] += fixed(v.y);
-                        a[2] += fixed(v.z);
-                        a[3] += fixed(wgt);
-                    }
-                }
+                splats.splat(filter, (x as f32 + sx, y as f32 + sy), c, 1.0);
             });
         }
     }
-    Splats {
-        x0: ax0,
-        y0: ay0,
-        w: aw,
-        h: ah,
-        acc,
-    }
+    splats
 }

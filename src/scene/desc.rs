@@ -24,7 +24,7 @@ use std::sync::Arc;
 /// | `seed` | integer ≥ 0 | 0 | seed of the per-pixel sample streams |
 /// | `sampler` | `stratified` \| `sobol` | `stratified` | film sample pattern |
 /// | `filter`, `filter_radius` | string, number > 0 | `box`, 0.5 | reconstruction filter |
-/// | `samples = "adaptive"`, `threshold`, `max_depth` in `[render.adaptive]` | | off | Whitted's adaptive supersampling |
+/// | `samples = "adaptive"`, `threshold`, `max_depth` in `[render.adaptive]` | | off | Whitted's adaptive supersampling (with any filter) |
 /// | `transparent_shadows` | boolean | false | shadow rays pass through transparent objects, attenuated |
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {

@@ -113,16 +113,6 @@ fn read_render(t: &Table) -> Result<RenderSettings> {
         "must be > 0 and at most 16 pixels",
     )?;
     let filter = Filter::new(filter_kind, radius);
-    if adaptive.is_some() && !filter.is_pixel_box() {
-        let span = t
-            .get("filter")
-            .or(t.get("filter_radius"))
-            .map_or(t.header_span(), |v| v.span());
-        return Err(t.error(
-            span,
-            "adaptive supersampling averages each pixel's own squares: it takes no `filter`",
-        ));
-    }
     let r = RenderSettings {
         width: t.integer("width", d.width as u64, 1, 1 << 20)? as u32,
         height: t.integer("height", d.height as u64, 1, 1 << 20)? as u32,
