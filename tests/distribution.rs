@@ -819,6 +819,7 @@ fn area_light_penumbra_width_matches_the_geometry() {
             color: Color::ONE,
             samples: 256,
             falloff: Falloff::None,
+            visible: false,
         }));
         Scene::build(d).unwrap()
     };
@@ -859,6 +860,101 @@ fn area_light_penumbra_width_matches_the_geometry() {
 
 /// One pixel looking along +z at `material` on the plane z = 5 tilted by `tilt` degrees
 /// about y, the background white: the pixel is what the surface reflects of the white.
+fn rect_light(center: Vec3, color: Color, visible: bool) -> ExtendedLight {
+    ExtendedLight::Area(AreaLight {
+        shape: AreaShape::Rectangle {
+            center,
+            u: Vec3::new(2.0, 0.0, 0.0),
+            v: Vec3::new(0.0, 1.0, 0.0),
+        },
+        color,
+        samples: 4,
+        falloff: Falloff::None,
+        visible,
+    })
+}
+
+#[test]
+fn a_visible_area_light_is_seen_in_its_colour_directly_and_in_a_mirror() {
+    let color = Color::new(2.0, 1.0, 0.5);
+    let centre = |d: SceneDesc| {
+        let out = render(&Scene::build(d).unwrap(), &RenderOptions::default());
+        out.image.get(4, 4)
+    };
+    let base = || {
+        let mut d = SceneDesc::default();
+        d.render.width = 9;
+        d.render.height = 9;
+        d.render.background = Color::splat(0.125);
+        d.camera = camera(Vec3::ZERO, Vec3::Z, 20.0);
+        d
+    };
+    // Straight ahead at z = 5: the pixel looking at it is the light's colour; invisible
+    // (the default), the background.
+    for (visible, want) in [(true, color), (false, Color::splat(0.125))] {
+        let mut d = base();
+        d.extended_lights
+            .push(rect_light(Vec3::new(0.0, 0.0, 5.0), color, visible));
+        assert_eq!(centre(d), want, "visible {visible}");
+    }
+    // Behind the camera, seen in a mirror at z = 5 that reflects ¾: ¾ of the colour.
+    let mut d = base();
+    let mirror = d.add_material(Material {
+        ambient: 0.0,
+        diffuse: 0.0,
+        specular: 0.0,
+        reflection: 0.75,
+        ..Material::colored(Color::ZERO)
+    });
+    d.add_object(Plane::new(Vec3::new(0.0, 0.0, 5.0), Vec3::NEG_Z), mirror);
+    d.extended_lights
+        .push(rect_light(Vec3::new(0.0, 0.0, -5.0), color, true));
+    assert_eq!(centre(d), color * 0.75);
+    // An object in front of the light hides it.
+    let mut d = base();
+    let grey = d.add_material(glowing());
+    d.add_object(Sphere::new(Vec3::new(0.0, 0.0, 3.0), 0.5), grey);
+    d.extended_lights
+        .push(rect_light(Vec3::new(0.0, 0.0, 5.0), color, true));
+    assert_eq!(centre(d), Color::ONE);
+}
+
+#[test]
+fn a_visible_area_light_does_not_shadow_what_it_lights() {
+    // A floor under the light, seen from the side: every pixel that does not look at the
+    // light is the same as with the light invisible (shadow rays pass through it).
+    let build = |visible: bool| {
+        let mut d = SceneDesc::default();
+        d.render.width = 24;
+        d.render.height = 16;
+        d.camera = camera(Vec3::new(0.0, 3.0, -6.0), Vec3::new(0.0, 1.5, 0.0), 60.0);
+        let floor = d.add_material(Material::colored(Color::splat(0.8)));
+        d.add_object(Plane::new(Vec3::ZERO, Vec3::Y), floor);
+        d.extended_lights.push(ExtendedLight::Area(AreaLight {
+            shape: AreaShape::Disk {
+                center: Vec3::new(0.0, 2.5, 0.0),
+                normal: Vec3::new(0.0, -1.0, -0.5),
+                radius: 0.8,
+            },
+            color: Color::new(3.0, 2.0, 1.0),
+            samples: 4,
+            falloff: Falloff::None,
+            visible,
+        }));
+        render(&Scene::build(d).unwrap(), &RenderOptions::default()).image
+    };
+    let (on, off) = (build(true), build(false));
+    let mut seen = 0;
+    for (a, b) in on.pixels.iter().zip(&off.pixels) {
+        if *a == Color::new(3.0, 2.0, 1.0) {
+            seen += 1;
+        } else {
+            assert_eq!(a, b);
+        }
+    }
+    assert!(seen >= 4, "the light covers {seen} pixels");
+}
+
 fn reflectance_of(material: Material, tilt: f32) -> f32 {
     let mut d = SceneDesc::default();
     d.render.width = 1;
@@ -1011,6 +1107,7 @@ position = [0, 4, 0]
 normal = [0, -1, 0]
 radius = 0.5
 samples = 9
+visible = true
 [[objects]]
 type = "sphere"
 center = [0, 0, 0]
@@ -1036,6 +1133,7 @@ motion = { keyframes = [{ time = 0, translate = [0, 0, 0] }, { time = 1, rotate 
             > 1.0 - 1e-6
     );
     assert_eq!(d.extended_lights.len(), 3);
+    assert!(matches!(&d.extended_lights[2], ExtendedLight::Area(a) if a.visible && a.samples == 9));
     assert_eq!(d.moving.len(), 1);
     assert!(d.objects.is_empty());
     let m = &d.materials[d.moving[0].object.material];

@@ -85,6 +85,9 @@ pub struct RayNode {
     /// The Beer–Lambert transmittance of the ray's path inside an absorbing object, when
     /// it travelled in one.
     pub absorbed: Option<Color>,
+    /// The visible area light (its number among all lights) the ray met before any
+    /// object: `total` is its colour. Not in the JSON layout.
+    pub light_seen: Option<usize>,
 }
 
 /// What a ray hit.
@@ -242,6 +245,7 @@ impl RayNode {
             cut_off: Vec::new(),
             total: Color::ZERO,
             absorbed: None,
+            light_seen: None,
         }
     }
 }
@@ -377,6 +381,12 @@ impl Recorder for TreeRecorder<'_> {
         }
     }
 
+    fn light_seen(&mut self, index: usize, _color: Color) {
+        if let Some(node) = self.current() {
+            node.light_seen = Some(index);
+        }
+    }
+
     fn absorbed(&mut self, transmittance: Color) {
         if let Some(node) = self.current() {
             node.absorbed = Some(transmittance);
@@ -496,6 +506,11 @@ fn node_lines(n: &RayNode, max_depth: u32) -> Vec<String> {
     let Some(h) = &n.hit else {
         if n.depth > max_depth {
             l.push(format!("  deeper than max depth: black {}", v3(n.total)));
+        } else if let Some(k) = n.light_seen {
+            l.push(format!(
+                "  sees light {k} (a visible area light): {}",
+                v3(n.total)
+            ));
         } else {
             l.push(format!("  missed everything: background {}", v3(n.total)));
         }
@@ -761,6 +776,10 @@ fn dot_node(out: &mut String, n: &RayNode, id: &mut usize) -> usize {
                 rgb(n.phong()),
                 rgb(n.total)
             );
+        }
+        None if n.light_seen.is_some() => {
+            let k = n.light_seen.unwrap_or_default();
+            let _ = write!(label, "\nsees light {k} {}", rgb(n.total));
         }
         None => {
             let _ = write!(label, "\nmiss: background {}", rgb(n.total));

@@ -10,7 +10,8 @@
 //! - indices of refraction come from a stack of entered transparent objects (air, 1.0,
 //!   outside all), so nested and touching glass work;
 //! - a ray deeper than `max_depth` (the primary ray is depth 0) contributes black, and a
-//!   ray that hits nothing returns the background.
+//!   ray that hits nothing returns the background;
+//! - a ray that meets a `visible` area light before any object sees the light's colour.
 
 use super::RayStats;
 use crate::geometry::SurfaceInteraction;
@@ -177,6 +178,10 @@ pub trait Recorder {
     /// length. Called just before `end_ray`, only when the factor is not 1.
     #[inline(always)]
     fn absorbed(&mut self, _transmittance: Color) {}
+    /// The ray begun last meets visible area light number `index` (numbered after the
+    /// point lights) before any object, and sees its colour `color`.
+    #[inline(always)]
+    fn light_seen(&mut self, _index: usize, _color: Color) {}
     /// The ray begun last ends with radiance `total`.
     #[inline(always)]
     fn end_ray(&mut self, _total: Color) {}
@@ -230,9 +235,15 @@ impl<'a> Whitted<'a> {
         let color = if depth > scene.settings.max_depth {
             Color::ZERO
         } else {
-            match scene.intersect(ray, f32::INFINITY, &mut stats.traversal) {
-                None => self.absorb(scene.settings.background, media, f32::INFINITY, rec),
-                Some(hit) => {
+            let hit = scene.intersect(ray, f32::INFINITY, &mut stats.traversal);
+            let t_hit = hit.as_ref().map_or(f32::INFINITY, |h| h.t);
+            match (scene.light_seen(ray, t_hit), hit) {
+                (Some((k, c, t)), _) => {
+                    rec.light_seen(scene.lights.len() + k, c);
+                    self.absorb(c, media, t, rec)
+                }
+                (None, None) => self.absorb(scene.settings.background, media, f32::INFINITY, rec),
+                (None, Some(hit)) => {
                     let c = self.shade(ray, &hit, depth, media, stats, rec);
                     self.absorb(c, media, hit.t, rec)
                 }

@@ -350,6 +350,8 @@ pub struct Scene {
     moving: Vec<Moving>,
     /// Beer–Lambert σ per object id (`None`: clear); empty when nothing absorbs.
     absorption: Vec<Option<Color>>,
+    /// Indices into `extended_lights` of the area lights rays can see.
+    visible_lights: Vec<usize>,
     dims: Dims,
     accel: Accel,
     bounds: Aabb,
@@ -421,6 +423,13 @@ impl Scene {
             lens: camera.has_lens(),
             time: camera.is_moving() || !moving.is_empty(),
         };
+        let visible_lights = desc
+            .extended_lights
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| matches!(l, ExtendedLight::Area(a) if a.visible))
+            .map(|(k, _)| k)
+            .collect();
         Ok(Scene {
             settings: desc.render,
             camera,
@@ -433,6 +442,7 @@ impl Scene {
             moving_start,
             moving,
             absorption,
+            visible_lights,
             dims,
             accel,
             bounds: all,
@@ -461,6 +471,26 @@ impl Scene {
     /// `moving_start()..moving_start() + moving().len()`, the last items of the accelerator.
     pub fn moving_start(&self) -> usize {
         self.moving_start
+    }
+
+    /// The closest visible area light on the ray with `0 < t < t_max`: its index in
+    /// `extended_lights`, its colour and `t`. `None` at once when no light is visible.
+    #[inline]
+    pub fn light_seen(&self, ray: &Ray, t_max: f32) -> Option<(usize, Color, f32)> {
+        if self.visible_lights.is_empty() {
+            return None;
+        }
+        let mut best = None;
+        let mut t_max = t_max;
+        for &k in &self.visible_lights {
+            if let ExtendedLight::Area(a) = &self.extended_lights[k]
+                && let Some(t) = a.intersect(ray, t_max)
+            {
+                t_max = t;
+                best = Some((k, a.color, t));
+            }
+        }
+        best
     }
 
     /// Beer–Lambert σ inside object `object`, if it absorbs.

@@ -7,7 +7,7 @@
 //! | `color` | [r, g, b] | [1, 1, 1] | intensity `I_L` per channel |
 //! | `falloff` | `none` \| `linear` \| `quadratic` | `none` | divide by 1, d or d² |
 
-use crate::math::{Color, Vec3};
+use crate::math::{Color, Ray, Vec3};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Falloff {
@@ -93,7 +93,7 @@ impl Light {
 /// |---|---|
 /// | `spot` | `position`, `direction` or `look_at`, `angle` (30: half-angle of the cone, degrees), `inner_angle` (0.8·angle: full intensity within), `color`, `falloff` |
 /// | `directional` | `direction` (the way the light travels), `color` |
-/// | `area` | `shape` = `rectangle` (`position` centre, edge vectors `u`, `v`), `disk` (`position`, `normal`, `radius`) or `sphere` (`position`, `radius`); `samples` (16), `color`, `falloff` |
+/// | `area` | `shape` = `rectangle` (`position` centre, edge vectors `u`, `v`), `disk` (`position`, `normal`, `radius`) or `sphere` (`position`, `radius`); `samples` (16), `color`, `falloff`, `visible` (false: camera and mirror rays see the shape in `color`) |
 ///
 /// An area light of colour `I` taking `n` samples is `n` point lights of `I/n` at
 /// stratified points of its shape (the sphere: of its silhouette disk seen from the
@@ -154,6 +154,56 @@ pub struct AreaLight {
     /// Shadow rays per shading point, stratified over the shape.
     pub samples: u32,
     pub falloff: Falloff,
+    /// Camera, reflected and refracted rays that meet the shape see `color` (shadow rays
+    /// pass through it). Off by default: the lecture's lights are not seen.
+    pub visible: bool,
+}
+
+impl AreaLight {
+    /// Where `ray` meets the light's shape (either side), if at `0 < t < t_max`.
+    pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<f32> {
+        let on_plane = |c: Vec3, n: Vec3| -> Option<(f32, Vec3)> {
+            let denom = ray.dir.dot(n);
+            if denom == 0.0 {
+                return None;
+            }
+            let t = (c - ray.origin).dot(n) / denom;
+            (t > 0.0 && t < t_max).then(|| (t, ray.at(t) - c))
+        };
+        match &self.shape {
+            AreaShape::Rectangle { center, u, v } => {
+                // d = a·u + b·v in the plane: a = (d × v)·n / n², b = (u × d)·n / n².
+                let n = u.cross(*v);
+                let (t, d) = on_plane(*center, n)?;
+                let n2 = n.length_squared();
+                let a = d.cross(*v).dot(n) / n2;
+                let b = u.cross(d).dot(n) / n2;
+                (a.abs() <= 0.5 && b.abs() <= 0.5).then_some(t)
+            }
+            AreaShape::Disk {
+                center,
+                normal,
+                radius,
+            } => {
+                let (t, d) = on_plane(*center, *normal)?;
+                (d.length_squared() <= radius * radius).then_some(t)
+            }
+            AreaShape::Sphere { center, radius } => {
+                let oc = ray.origin - *center;
+                let a = ray.dir.length_squared();
+                let half_b = oc.dot(ray.dir);
+                let c = oc.length_squared() - radius * radius;
+                let disc = half_b * half_b - a * c;
+                if disc < 0.0 {
+                    return None;
+                }
+                let root = disc.sqrt();
+                [(-half_b - root) / a, (-half_b + root) / a]
+                    .into_iter()
+                    .find(|&t| t > 0.0 && t < t_max)
+            }
+        }
+    }
 }
 
 impl Falloff {
@@ -317,6 +367,50 @@ mod tests {
     }
 
     #[test]
+    fn rays_meet_area_light_shapes_where_the_geometry_says() {
+        let light = |shape| AreaLight {
+            shape,
+            color: Color::ONE,
+            samples: 1,
+            falloff: Falloff::None,
+            visible: true,
+        };
+        // A slanted parallelogram: centre (0, 4, 0), u = (2, 0, 0), v = (1, 0, 1).
+        let rect = light(AreaShape::Rectangle {
+            center: Vec3::new(0.0, 4.0, 0.0),
+            u: Vec3::new(2.0, 0.0, 0.0),
+            v: Vec3::new(1.0, 0.0, 1.0),
+        });
+        let up = |x: f32, z: f32| Ray::new(Vec3::new(x, 0.0, z), Vec3::Y);
+        assert_eq!(rect.intersect(&up(0.0, 0.0), f32::INFINITY), Some(4.0));
+        // c + 0.5·u + 0.4·v = (1.4, 4, 0.4) is inside; (1.6, 4, 0.4) = a 0.6 is not.
+        assert_eq!(rect.intersect(&up(1.4, 0.4), f32::INFINITY), Some(4.0));
+        assert_eq!(rect.intersect(&up(1.6, 0.4), f32::INFINITY), None);
+        assert_eq!(rect.intersect(&up(0.0, 0.0), 3.9), None, "beyond t_max");
+        let down = Ray::new(Vec3::new(0.0, 9.0, 0.0), Vec3::NEG_Y);
+        assert_eq!(
+            rect.intersect(&down, f32::INFINITY),
+            Some(5.0),
+            "both sides"
+        );
+        let disk = light(AreaShape::Disk {
+            center: Vec3::new(0.0, 2.0, 0.0),
+            normal: Vec3::NEG_Y,
+            radius: 1.0,
+        });
+        assert_eq!(disk.intersect(&up(0.6, 0.79), f32::INFINITY), Some(2.0));
+        assert_eq!(disk.intersect(&up(0.6, 0.81), f32::INFINITY), None);
+        let ball = light(AreaShape::Sphere {
+            center: Vec3::new(0.0, 0.0, 5.0),
+            radius: 1.0,
+        });
+        let fwd = Ray::new(Vec3::ZERO, Vec3::Z);
+        assert_eq!(ball.intersect(&fwd, f32::INFINITY), Some(4.0));
+        let inside = Ray::new(Vec3::new(0.0, 0.0, 5.0), Vec3::Z);
+        assert_eq!(ball.intersect(&inside, f32::INFINITY), Some(1.0));
+    }
+
+    #[test]
     fn area_samples_cover_the_shape_and_share_the_intensity() {
         let rect = ExtendedLight::Area(AreaLight {
             shape: AreaShape::Rectangle {
@@ -327,6 +421,7 @@ mod tests {
             color: Color::splat(8.0),
             samples: 4,
             falloff: Falloff::None,
+            visible: false,
         });
         let mut total = Color::ZERO;
         for k in 0..4 {
@@ -344,6 +439,7 @@ mod tests {
             color: Color::ONE,
             samples: 16,
             falloff: Falloff::None,
+            visible: false,
         });
         for k in 0..16 {
             let s = sphere.sample(Vec3::ZERO, k, (0.3, 0.7)).unwrap();

@@ -381,6 +381,7 @@ fn read_light(t: &Table) -> Result<AnyLight> {
                 color: t.color("color", Vec3::ONE)?,
                 samples: t.integer("samples", 16, 1, 4096)? as u32,
                 falloff: falloff(t)?,
+                visible: t.boolean("visible", false)?,
             }))
         }
     };
