@@ -72,7 +72,11 @@ fn coverage_error(scene: &mut Scene, n: u32, seeds: u64) -> (f64, f64) {
 #[test]
 fn half_covered_pixel_converges_to_one_half_faster_than_random() {
     const SEEDS: u64 = 300;
-    for sampler in [SamplerKind::Stratified, SamplerKind::Sobol] {
+    for sampler in [
+        SamplerKind::Stratified,
+        SamplerKind::Sobol,
+        SamplerKind::Halton,
+    ] {
         let mut scene = half_covered(sampler);
         let mut errors = Vec::new();
         for n in [16u32, 64, 256] {
@@ -1238,7 +1242,7 @@ fn bad_distribution_keys_are_located_errors() {
             "[render]\nsamples = \"adaptive\"\nadaptive = { max_depth = 9 }\n".into(),
             "from 0 to 6",
         ),
-        ("[render]\nsampler = \"halton\"\n".into(), "unknown sampler `halton`"),
+        ("[render]\nsampler = \"hammersley\"\n".into(), "unknown sampler `hammersley`"),
         ("[render]\nfilter = \"lanczos\"\n".into(), "unknown filter"),
         ("[render]\nfilter_radius = 0\n".into(), "must be > 0"),
         (format!("{cam}aperture = -1\n"), "must be >= 0"),

@@ -6,6 +6,10 @@
 //! - **Sobol** (`[render] sampler = "sobol"`): the first N points of the (0, 2)-sequence
 //!   (Sobol dimensions 0 and 1), Owen-scrambled per pixel by hashing (Burley 2020). One
 //!   sample is still the pixel centre.
+//! - **Halton** (`sampler = "halton"`): the first N points of the Halton sequence in bases
+//!   2 and 3 (radical inverses of the sample index), scrambled per pixel by a random
+//!   permutation of the digits at each digit position (a bijection per digit, so every
+//!   elementary interval keeps its share of points). One sample is the pixel centre.
 //!
 //! The lens position and the shutter time of sample `k` come from separate streams,
 //! stratified over the pixel's N samples themselves (a jittered 2D grid for the lens, N
@@ -53,15 +57,18 @@ pub enum SamplerKind {
     Stratified,
     /// Owen-scrambled Sobol (0, 2)-sequence.
     Sobol,
+    /// Halton in bases 2 and 3 with per-digit random permutations.
+    Halton,
 }
 
 impl SamplerKind {
-    pub const NAMES: [&'static str; 2] = ["stratified", "sobol"];
+    pub const NAMES: [&'static str; 3] = ["stratified", "sobol", "halton"];
 
     pub fn from_name(s: &str) -> Option<Self> {
         match s {
             "stratified" => Some(SamplerKind::Stratified),
             "sobol" => Some(SamplerKind::Sobol),
+            "halton" => Some(SamplerKind::Halton),
             _ => None,
         }
     }
@@ -120,7 +127,37 @@ pub fn for_each_camera_sample(
                 f(extra.sample(k, (sx, sy)));
             }
         }
+        SamplerKind::Halton => {
+            if n == 1 {
+                f(extra.sample(0, (0.5, 0.5)));
+                return;
+            }
+            let (s0, s1) = (extra.seeds[0], extra.seeds[1]);
+            for k in 0..n {
+                let sx = scrambled_radical_inverse::<2, 24>(k, s0);
+                let sy = scrambled_radical_inverse::<3, 16>(k, s1);
+                f(extra.sample(k, (sx, sy)));
+            }
+        }
     }
+}
+
+/// The radical inverse of `i` in base `B` (its digits mirrored about the point) with the
+/// digit at each of the `DIGITS` positions mapped by its own permutation of `0..B`, chosen
+/// by hashing `seed` and the position. `B^-DIGITS` is below f32's resolution, so the
+/// digits past the index's own (zeros, permuted) fill the finest stratum at random.
+#[inline]
+pub fn scrambled_radical_inverse<const B: u32, const DIGITS: u32>(mut i: u32, seed: u32) -> f32 {
+    let inv = 1.0 / B as f64;
+    let (mut r, mut f) = (0.0f64, inv);
+    for d in 0..DIGITS {
+        let digit = i % B;
+        i /= B;
+        let p = seed ^ d.wrapping_mul(0x9e37_79b9);
+        r += permute(digit, B, p.wrapping_mul(0x85eb_ca6b) ^ (p >> 13)) as f64 * f;
+        f *= inv;
+    }
+    (r as f32).min(1.0 - f32::EPSILON)
 }
 
 /// The lens and time dimensions of one pixel's samples.
@@ -304,12 +341,52 @@ mod tests {
     }
 
     #[test]
+    fn halton_points_fill_every_2_by_3_stratum_after_scrambling() {
+        // The first 36 points: each of the 2^2 × 3^2 boxes of [0,1)² holds one, and each
+        // 1D interval of 1/32 (base 2, first 32) and 1/27 (base 3, first 27) one point.
+        for seed in [0u32, 0xdead_beef] {
+            let pts: Vec<(f32, f32)> = (0..36u32)
+                .map(|k| {
+                    (
+                        scrambled_radical_inverse::<2, 24>(k, seed),
+                        scrambled_radical_inverse::<3, 16>(k, seed ^ 77),
+                    )
+                })
+                .collect();
+            let mut cells = [0; 36];
+            for &(x, y) in &pts {
+                assert!((0.0..1.0).contains(&x) && (0.0..1.0).contains(&y));
+                cells[(y * 9.0) as usize * 4 + (x * 4.0) as usize] += 1;
+            }
+            assert!(cells.iter().all(|&c| c == 1), "seed {seed}: {cells:?}");
+            let mut x32 = [0; 32];
+            pts[..32]
+                .iter()
+                .for_each(|p| x32[(p.0 * 32.0) as usize] += 1);
+            assert!(x32.iter().all(|&c| c == 1));
+            let mut y27 = [0; 27];
+            pts[..27]
+                .iter()
+                .for_each(|p| y27[(p.1 * 27.0) as usize] += 1);
+            assert!(y27.iter().all(|&c| c == 1));
+        }
+        // Unscrambled base 2 would put point 1 at ½; scrambling moves the sequence.
+        let a = scrambled_radical_inverse::<2, 24>(1, 1);
+        let b = scrambled_radical_inverse::<2, 24>(1, 2);
+        assert_ne!(a, b);
+    }
+
+    #[test]
     fn lens_and_time_strata_are_covered_once_each() {
         let dims = Dims {
             lens: true,
             time: true,
         };
-        for kind in [SamplerKind::Stratified, SamplerKind::Sobol] {
+        for kind in [
+            SamplerKind::Stratified,
+            SamplerKind::Sobol,
+            SamplerKind::Halton,
+        ] {
             let mut lens = [0; 16];
             let mut time = [0; 16];
             for_each_camera_sample(kind, 16, (3, 4), 5, dims, |s| {

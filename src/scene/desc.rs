@@ -22,7 +22,7 @@ use std::sync::Arc;
 /// | `ambient` | [r, g, b] | [1, 1, 1] | ambient light `I_a` |
 /// | `accel` | string | `bvh` | accelerator (see `--accel`) |
 /// | `seed` | integer ≥ 0 | 0 | seed of the per-pixel sample streams |
-/// | `sampler` | `stratified` \| `sobol` | `stratified` | film sample pattern |
+/// | `sampler` | `stratified` \| `sobol` \| `halton` | `stratified` | film sample pattern |
 /// | `filter`, `filter_radius` | string, number > 0 | `box`, 0.5 | reconstruction filter |
 /// | `samples = "adaptive"`, `threshold`, `max_depth` in `[render.adaptive]` | | off | Whitted's adaptive supersampling (with any filter) |
 /// | `transparent_shadows` | boolean | false | shadow rays pass through transparent objects, attenuated |
