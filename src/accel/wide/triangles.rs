@@ -7,10 +7,11 @@ use super::block::{BlockTriangle, TriBlock, block_hits};
 use super::lanes::{Lanes, Portable};
 use super::packet::{PACKET, packet_bounds, ray_enters};
 use super::traverse::{RayLanes, any_core, closest_core};
-use super::{MAX_LEAF, Node8, build, safe_recip};
+use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
 use crate::math::{Aabb, Vec3};
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// A ray as `whitted bench rays` reads it: hits count for `t_min < t < t_max`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -50,8 +51,9 @@ pub struct TraceOptions {
 pub struct TriangleBvh {
     nodes: Vec<Node8>,
     blocks: Vec<TriBlock>,
-    /// Each leaf's padded box (`min x, max x, min y, …`), for the packets' per-ray test.
-    leaf_bounds: Vec<[f32; 6]>,
+    /// Each leaf's padded box (`min x, max x, min y, …`), for the packets' per-ray test;
+    /// made on first use from the nodes.
+    leaf_bounds: OnceLock<Vec<[f32; 6]>>,
     triangles: usize,
     /// Origins closer than this count as one for a packet (1e-3 of the scene's size).
     origin_tolerance: f32,
@@ -85,17 +87,6 @@ impl TriangleBvh {
                 )
             })
             .collect();
-        let leaf_bounds = c
-            .leaves
-            .iter()
-            .map(|&(first, count)| {
-                let b = c.items[first as usize..(first + count) as usize]
-                    .iter()
-                    .fold(Aabb::EMPTY, |b, &i| b.union(bounds[i as usize]))
-                    .padded();
-                [b.min.x, b.max.x, b.min.y, b.max.y, b.min.z, b.max.z]
-            })
-            .collect();
         let all = bounds
             .iter()
             .filter(|b| b.is_finite())
@@ -103,7 +94,7 @@ impl TriangleBvh {
         Self {
             nodes: c.nodes,
             blocks,
-            leaf_bounds,
+            leaf_bounds: OnceLock::new(),
             triangles: triangles.len(),
             origin_tolerance: if all.is_empty() {
                 0.0
@@ -115,11 +106,29 @@ impl TriangleBvh {
         }
     }
 
-    /// Bytes held: nodes and triangle blocks.
+    /// Bytes held: nodes and triangle blocks, and the leaf boxes once packets made them.
     pub fn memory_bytes(&self) -> usize {
         self.nodes.len() * std::mem::size_of::<Node8>()
             + self.blocks.len() * std::mem::size_of::<TriBlock>()
-            + self.leaf_bounds.len() * 24
+            + self.leaf_bounds.get().map_or(0, |b| b.len() * 24)
+    }
+
+    /// Each leaf's padded box, for the packets' per-ray test: read off the nodes (a
+    /// child slot holds exactly its leaf's padded box) when packets first need them, so
+    /// single-ray tracing does not hold them.
+    fn leaf_bounds(&self) -> &[[f32; 6]] {
+        self.leaf_bounds.get_or_init(|| {
+            let mut out = vec![[0.0; 6]; self.blocks.len()];
+            for n in &self.nodes {
+                for (slot, &c) in n.child.iter().enumerate() {
+                    if c != EMPTY_SLOT && c & LEAF_BIT != 0 {
+                        out[(c & !LEAF_BIT) as usize] =
+                            std::array::from_fn(|row| n.bounds[row][slot]);
+                    }
+                }
+            }
+            out
+        })
     }
 
     pub fn node_count(&self) -> usize {
@@ -287,7 +296,7 @@ impl TriangleBvh {
         }
         let mut packet_max = t_max[..n].iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
         let blocks = &self.blocks;
-        let bounds = &self.leaf_bounds;
+        let bounds = self.leaf_bounds();
         let tests = &mut stats.primitive_tests;
         closest_core(
             l,
@@ -346,7 +355,7 @@ impl TriangleBvh {
         let packet_max = rays.iter().fold(f32::NEG_INFINITY, |a, r| a.max(r.t_max));
         let mut left = n;
         let blocks = &self.blocks;
-        let bounds = &self.leaf_bounds;
+        let bounds = self.leaf_bounds();
         let tests = &mut stats.primitive_tests;
         any_core(l, &self.nodes, &p, packet_max, &mut stats.nodes, |leaf| {
             let (b, lb) = (&blocks[leaf as usize], &bounds[leaf as usize]);
