@@ -196,8 +196,10 @@ fn moving_scenes_agree_with_none_in_every_accelerator() {
                 let direct = direct_closest(&placed, ray, *t_max);
                 match (hit, direct) {
                     (None, None) => {}
+                    // Rounding scales with the coordinates (up to ~10 here), not with t:
+                    // the scene shifts a moving ray, the reference inverts a matrix.
                     (Some(h), Some(t)) => assert!(
-                        relative(h.t, t) <= 1e-5,
+                        (h.t - t).abs() <= 1e-5 * (1.0 + h.t.max(t)),
                         "seed {seed}: none {} vs direct {t} for {ray:?}",
                         h.t
                     ),

@@ -531,9 +531,6 @@ impl Scene {
     ) -> Option<SurfaceInteraction> {
         let mut best = None;
         let prims = &self.primitives;
-        // The placement at the ray's time of the last moving item hit (the closest hit,
-        // when `best` is a moving item: every hit the accelerator accepts is closer).
-        let mut moved = None;
         let c = if self.moving.is_empty() {
             self.accel.closest(ray, t_max, stats, |i, t_max| {
                 let hit = prims[i as usize].intersect(ray, t_max)?;
@@ -549,9 +546,8 @@ impl Scene {
                     best = Some((i, hit));
                     return Some(hit.t);
                 }
-                let (hit, tf) = self.intersect_moving(k, ray, t_max)?;
+                let hit = self.intersect_moving(k, ray, t_max)?;
                 best = Some((i, hit));
-                moved = Some(tf);
                 Some(hit.t)
             })
         };
@@ -570,33 +566,51 @@ impl Scene {
                 best = Some((i as u32, hit));
             }
         }
-        best.map(|(i, hit)| {
-            let k = i as usize;
-            match moved {
-                Some(tf) if (self.moving_start..self.items).contains(&k) => {
-                    prims[k].interaction_with(ray, &hit, i, Some(&tf))
-                }
-                _ => prims[k].interaction(ray, &hit, i),
+        let (i, hit) = best?;
+        let k = i as usize;
+        if (self.moving_start..self.items).contains(&k) {
+            // The closest hit is a moving item: its placement at the ray's time, once.
+            let m = &self.moving[k - self.moving_start];
+            let tf = m
+                .motion
+                .transform_at(ray.time, prims[k].transform.as_deref());
+            if let Some(tf) = tf {
+                return Some(prims[k].interaction_with(ray, &hit, i, Some(&tf)));
             }
-        })
+        }
+        Some(prims[k].interaction(ray, &hit, i))
     }
 
     /// Moving item `i` at the ray's time: its shutter bounds first (cheap, and not every
     /// accelerator tests an item's box before calling back), then the shape in its
-    /// placement at that time.
+    /// placement at that time. A velocity only shifts the ray back by `v·t` (then the
+    /// item's own transform, if any): no matrix inverse; keyframes invert the placement.
     #[inline]
     fn intersect_moving(
         &self,
         i: usize,
         ray: &Ray,
         t_max: f32,
-    ) -> Option<(crate::geometry::ShapeHit, crate::math::Transform)> {
+    ) -> Option<crate::geometry::ShapeHit> {
         let m = &self.moving[i - self.moving_start];
         m.bounds.hit_interval(ray, ray.dir.recip(), 0.0, t_max)?;
         let p = &self.primitives[i];
-        let tf = m.motion.transform_at(ray.time, p.transform.as_deref())?;
-        let hit = p.shape.intersect(&tf.ray_to_object(ray), t_max)?;
-        Some((hit, tf))
+        let local = match &m.motion {
+            Motion::Velocity(v) => {
+                let shifted = Ray {
+                    origin: ray.origin - *v * ray.time,
+                    ..*ray
+                };
+                match p.transform.as_deref() {
+                    None => shifted,
+                    Some(base) => base.ray_to_object(&shifted),
+                }
+            }
+            motion => motion
+                .transform_at(ray.time, p.transform.as_deref())?
+                .ray_to_object(ray),
+        };
+        p.shape.intersect(&local, t_max)
     }
 
     /// Whether anything lies on the ray with `0 < t < t_max`.
