@@ -139,14 +139,10 @@ fn split(refs: &mut [PrimRef], offset: usize, depth: usize) -> BNode {
             return leaf(refs);
         }
         let leaf_cost = callbacks as f32 + if callbacks < n { BLOCK_COST } else { 0.0 };
-        let mid = match find_split(refs, &cb, bounds.half_area()) {
-            Some(s) if s.cost < leaf_cost => partition(refs, &cb, &s),
-            _ => None,
+        return match small_split(refs, bounds.half_area()) {
+            Some((cost, mid)) if cost < leaf_cost => inner(refs, mid, offset, depth, bounds),
+            _ => leaf(refs),
         };
-        let Some(mid) = mid else {
-            return leaf(refs);
-        };
-        return inner(refs, mid, offset, depth, bounds);
     }
     let mid = if depth < SAH_MAX_DEPTH {
         find_split(refs, &cb, bounds.half_area())
@@ -186,6 +182,36 @@ fn median_split(refs: &mut [PrimRef], cb: &Aabb) -> usize {
         a.centroid()[axis].total_cmp(&b.centroid()[axis])
     });
     mid
+}
+
+/// The best SAH split of at most [`MAX_LEAF`] items, trying every split of the items
+/// sorted by centroid on each axis (cheaper than binning so few): its cost (as
+/// [`find_split`]'s) and the left part's length, with `refs` left sorted on that axis.
+fn small_split(refs: &mut [PrimRef], parent_area: f32) -> Option<(f32, usize)> {
+    let n = refs.len();
+    let mut best: Option<(f32, usize, usize)> = None; // cost, axis, left length
+    for axis in 0..3 {
+        refs.sort_unstable_by(|a, b| a.centroid()[axis].total_cmp(&b.centroid()[axis]));
+        let mut right_area = [0.0f32; MAX_LEAF];
+        let mut acc = Aabb::EMPTY;
+        for k in (1..n).rev() {
+            acc = acc.union(refs[k].aabb());
+            right_area[k] = acc.half_area();
+        }
+        let mut acc = Aabb::EMPTY;
+        for k in 1..n {
+            acc = acc.union(refs[k - 1].aabb());
+            let cost = TRAVERSAL_COST
+                + (acc.half_area() * k as f32 + right_area[k] * (n - k) as f32)
+                    / parent_area.max(f32::MIN_POSITIVE);
+            if best.is_none_or(|(b, _, _)| cost < b) {
+                best = Some((cost, axis, k));
+            }
+        }
+    }
+    let (cost, axis, mid) = best?;
+    refs.sort_unstable_by(|a, b| a.centroid()[axis].total_cmp(&b.centroid()[axis]));
+    Some((cost, mid))
 }
 
 /// A binned SAH plane: its cost (in item tests, items counted one each) and where it is.
