@@ -576,6 +576,42 @@ fn same_to_f32(a: &Value, b: &Value) -> bool {
 }
 
 #[test]
+fn a_ray_that_sees_a_visible_area_light_says_which() {
+    use whitted::shading::{AreaLight, AreaShape, ExtendedLight, Falloff};
+    let mut d = SceneDesc::default();
+    d.render.width = 5;
+    d.render.height = 5;
+    d.camera = CameraDesc {
+        position: Vec3::ZERO,
+        look_at: Vec3::Z,
+        up: Vec3::Y,
+        fov_degrees: 20.0,
+    };
+    d.lights
+        .push(Light::point(Vec3::new(0.0, 5.0, 0.0), Color::ONE));
+    d.extended_lights.push(ExtendedLight::Area(AreaLight {
+        shape: AreaShape::Disk {
+            center: Vec3::new(0.0, 0.0, 4.0),
+            normal: Vec3::NEG_Z,
+            radius: 1.0,
+        },
+        color: Color::new(1.0, 0.5, 0.25),
+        samples: 1,
+        falloff: Falloff::None,
+        visible: true,
+    }));
+    let e = explain_pixel(&Scene::build(d).unwrap(), 2, 2).unwrap();
+    let v = to_json(&e);
+    let schema = schema();
+    validate(&schema, &schema, &v, "$").unwrap_or_else(|m| panic!("{m}\n{v:#}"));
+    // Light 1: numbered after the point light.
+    assert_eq!(v["tree"]["light_seen"], 1);
+    assert!(v["tree"]["hit"].is_null());
+    assert_eq!(e.color(), Color::new(1.0, 0.5, 0.25));
+    assert!(to_text(&e).contains("sees light 1"), "{}", to_text(&e));
+}
+
+#[test]
 fn json_matches_the_documented_schema() {
     let schema = schema();
     let mut trees = vec![

@@ -86,7 +86,7 @@ pub struct RayNode {
     /// it travelled in one.
     pub absorbed: Option<Color>,
     /// The visible area light (its number among all lights) the ray met before any
-    /// object: `total` is its colour. Not in the JSON layout.
+    /// object: `total` is its colour (JSON: `light_seen`, present only then).
     pub light_seen: Option<usize>,
 }
 
@@ -703,7 +703,7 @@ fn node_json(n: &RayNode) -> Value {
         .iter()
         .map(|c| json!({ "kind": c.kind.name(), "weight": c.weight }))
         .collect();
-    json!({
+    let mut node = json!({
         "kind": n.kind.name(),
         "depth": n.depth,
         "weight": n.weight,
@@ -717,7 +717,11 @@ fn node_json(n: &RayNode) -> Value {
         "contribution": jv(n.contribution()),
         "cut_off": cut_off,
         "total": jv(n.total),
-    })
+    });
+    if let (Some(k), Some(map)) = (n.light_seen, node.as_object_mut()) {
+        map.insert("light_seen".into(), json!(k));
+    }
+    node
 }
 
 /// The tree as JSON, in the layout `docs/explain.md` documents.
