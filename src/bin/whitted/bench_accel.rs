@@ -149,22 +149,40 @@ fn scene_table(name: &str, mut desc: SceneDesc, args: &TableArgs) -> Result<(), 
     Ok(())
 }
 
-/// Primary rays through pixel centres, then a shadow ray from each hit to the first light.
+/// Timed passes per query in the tables; the fastest counts (a shared machine only ever
+/// slows a pass down).
+const PASSES: usize = 3;
+
+/// Runs `pass` `n` times: its (identical) result and the shortest time in seconds.
+fn fastest_of<T>(n: usize, pass: impl Fn() -> T) -> (T, f64) {
+    let mut best = f64::INFINITY;
+    let mut out = None;
+    for _ in 0..n.max(1) {
+        let start = Instant::now();
+        let r = pass();
+        best = best.min(start.elapsed().as_secs_f64());
+        out = Some(r);
+    }
+    (out.expect("at least one pass"), best)
+}
+
+/// Primary rays through pixel centres, then a shadow ray from each hit to the first light,
+/// each pass timed [`PASSES`] times.
 fn measure(scene: &Scene, side: u32, build_ms: f64) -> Row {
     let rays: Vec<_> = (0..side * side)
         .map(|k| scene.camera.ray(k % side, k / side, 0.5, 0.5))
         .collect();
-    let start = Instant::now();
-    let hits: Vec<(Option<_>, TraversalStats)> = rays
-        .par_chunks(256)
-        .flat_map_iter(|c| {
-            c.iter().map(|r| {
+    // An indexed parallel map: the results go straight into one vector of the right size.
+    let primary_pass = || {
+        rays.par_iter()
+            .with_min_len(256)
+            .map(|r| {
                 let mut s = TraversalStats::default();
                 (scene.intersect(r, f32::INFINITY, &mut s), s)
             })
-        })
-        .collect();
-    let primary_s = start.elapsed().as_secs_f64();
+            .collect::<Vec<(Option<_>, TraversalStats)>>()
+    };
+    let (hits, primary_s) = fastest_of(PASSES, primary_pass);
     let mut per_ray = TraversalStats::default();
     for (_, s) in &hits {
         per_ray += *s;
@@ -184,21 +202,22 @@ fn measure(scene: &Scene, side: u32, build_ms: f64) -> Row {
             Some((whitted::math::Ray::new(o, ls.dir), ls.distance))
         })
         .collect();
-    let start = Instant::now();
-    let shadow_stats: TraversalStats = shadows
-        .par_chunks(256)
-        .map(|c| {
-            let mut s = TraversalStats::default();
-            for (r, d) in c {
-                std::hint::black_box(scene.occluded(r, *d, &mut s));
-            }
-            s
-        })
-        .reduce(TraversalStats::default, |mut a, b| {
-            a += b;
-            a
-        });
-    let shadow_s = start.elapsed().as_secs_f64();
+    let shadow_pass = || {
+        shadows
+            .par_chunks(256)
+            .map(|c| {
+                let mut s = TraversalStats::default();
+                for (r, d) in c {
+                    std::hint::black_box(scene.occluded(r, *d, &mut s));
+                }
+                s
+            })
+            .reduce(TraversalStats::default, |mut a, b| {
+                a += b;
+                a
+            })
+    };
+    let (shadow_stats, shadow_s) = fastest_of(PASSES, shadow_pass);
     per_ray += shadow_stats;
     Row {
         build_ms,
@@ -287,11 +306,9 @@ fn triangle_kernel(scene: &Scene, tris: &[[Vec3; 3]], side: u32) -> Row {
 }
 
 fn growth_table(args: &TableArgs) {
+    let side = args.size.min(128);
     println!();
-    println!(
-        "## growth: random spheres, {0}x{0} primary rays + shadow rays",
-        args.size.min(128)
-    );
+    println!("## growth: random spheres, {side}x{side} primary rays + shadow rays");
     let kinds = accels(args);
     let mut header = String::from("| spheres |");
     for k in &kinds {
@@ -301,14 +318,12 @@ fn growth_table(args: &TableArgs) {
     println!("|---:|{}", "---:|".repeat(2 * kinds.len()));
     for p in 2..=args.growth_max {
         let n = 10usize.pow(p);
-        let desc = random_spheres(n, 7);
-        let Ok(base) = Scene::build(SceneDesc {
-            render: whitted::scene::RenderSettings {
-                accel: AccelKind::None,
-                ..desc.render.clone()
-            },
-            ..desc
-        }) else {
+        let mut desc = random_spheres(n, 7);
+        // The rays are the whole view's pixels: a square image of `side` pixels.
+        desc.render.width = side;
+        desc.render.height = side;
+        desc.render.accel = AccelKind::None;
+        let Ok(base) = Scene::build(desc) else {
             continue;
         };
         let mut line = format!("| 10^{p} |");
@@ -327,7 +342,7 @@ fn growth_table(args: &TableArgs) {
             let start = Instant::now();
             let scene = base.clone().with_accel(kind);
             let build_ms = start.elapsed().as_secs_f64() * 1e3;
-            let r = measure(&scene, args.size.min(128), build_ms);
+            let r = measure(&scene, side, build_ms);
             line.push_str(&format!(" {:.1} | {:.2} |", r.build_ms, r.primary));
         }
         println!("{line}");
