@@ -7,50 +7,15 @@
 //! the same. Then the example scenes must render pixel for pixel the same with every
 //! accelerator.
 
+mod common;
+
 use glam::{Affine3A, Quat};
 use std::path::Path;
 use whitted::accel::{Accel, AccelKind, TraversalStats};
 use whitted::math::{Aabb, Rng};
 use whitted::prelude::*;
 
-struct Random(Rng);
-
-impl Random {
-    fn f(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.0.next_f32()
-    }
-    /// Log-uniform in `[lo, hi]`: sizes over several orders of magnitude.
-    fn size(&mut self, lo: f32, hi: f32) -> f32 {
-        (lo.ln() + (hi.ln() - lo.ln()) * self.0.next_f32()).exp()
-    }
-    fn below(&mut self, n: u32) -> u32 {
-        self.0.next_u32() % n
-    }
-    fn chance(&mut self, p: f32) -> bool {
-        self.0.next_f32() < p
-    }
-    fn point(&mut self, half: f32) -> Vec3 {
-        Vec3::new(
-            self.f(-half, half),
-            self.f(-half, half),
-            self.f(-half, half),
-        )
-    }
-    fn dir(&mut self) -> Vec3 {
-        loop {
-            let v = self.point(1.0);
-            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
-                return v.normalize();
-            }
-        }
-    }
-    /// A point with coordinates on a quarter-unit lattice: lands on shared faces, edges
-    /// and mid-planes of symmetric scenes.
-    fn lattice(&mut self, half: i32) -> Vec3 {
-        let mut c = || (self.below(8 * half as u32 + 1) as i32 - 4 * half) as f32 * 0.25;
-        Vec3::new(c(), c(), c())
-    }
-}
+use common::Random;
 
 /// One random shape around `c` of size about `s`.
 fn random_shape(r: &mut Random, c: Vec3, s: f32) -> Shape {

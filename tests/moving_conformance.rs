@@ -6,40 +6,15 @@
 //! directly from each object's placement at that time. Then a scene of 1000 moving spheres
 //! must cost far fewer than 1000 tests per ray.
 
-use glam::{Affine3A, Quat};
+mod common;
+
+use glam::Affine3A;
 use whitted::accel::{AccelKind, TraversalStats};
 use whitted::math::{Keyframe, Motion, Rng};
 use whitted::prelude::*;
 use whitted::scene::MovingObjectDesc;
 
-struct Random(Rng);
-
-impl Random {
-    fn f(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.0.next_f32()
-    }
-    fn below(&mut self, n: u32) -> u32 {
-        self.0.next_u32() % n
-    }
-    fn point(&mut self, half: f32) -> Vec3 {
-        Vec3::new(
-            self.f(-half, half),
-            self.f(-half, half),
-            self.f(-half, half),
-        )
-    }
-    fn dir(&mut self) -> Vec3 {
-        loop {
-            let v = self.point(1.0);
-            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
-                return v.normalize();
-            }
-        }
-    }
-    fn rotation(&mut self) -> Quat {
-        Quat::from_axis_angle(self.dir(), self.f(-3.0, 3.0))
-    }
-}
+use common::Random;
 
 fn random_shape(r: &mut Random, c: Vec3, s: f32) -> Shape {
     let axis = r.dir();
