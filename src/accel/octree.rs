@@ -317,17 +317,23 @@ impl Builder<'_> {
         budget: usize,
     ) {
         if items.len() > MAX_LEAF && depth < MAX_DEPTH {
-            let lists: [Vec<u32>; 8] = std::array::from_fn(|octant| {
-                let c = child_cell(cell, center, octant);
-                items
-                    .iter()
-                    .copied()
-                    .filter(|&i| {
-                        let b = &self.boxes[i as usize];
-                        b.min.cmple(c.max).all() && b.max.cmpge(c.min).all()
-                    })
-                    .collect()
-            });
+            // One pass over the items. Every item overlaps `cell` (the root holds every
+            // box, and a child only items that overlap it), so an item overlaps a child
+            // exactly when, on each axis, it reaches the child's side of the mid-plane:
+            // `min ≤ centre` for the low half, `max ≥ centre` for the high one.
+            let mut lists: [Vec<u32>; 8] = Default::default();
+            for &i in &items {
+                let b = &self.boxes[i as usize];
+                let low = b.min.cmple(center).bitmask();
+                let high = b.max.cmpge(center).bitmask();
+                for (octant, list) in lists.iter_mut().enumerate() {
+                    let o = octant as u32;
+                    // Axes where the octant is on the high side need `high`, others `low`.
+                    if (o & !high) | (!o & 7 & !low) == 0 {
+                        list.push(i);
+                    }
+                }
+            }
             let total: usize = lists.iter().map(Vec::len).sum();
             // Items that all fall into one child only shrink the cell around them, which
             // costs no duplication; items that all straddle a plane (coincident ones)
@@ -516,6 +522,58 @@ mod tests {
         let mut seen = vec![false; boxes.len()];
         tree.items.iter().for_each(|&i| seen[i as usize] = true);
         assert!(seen.iter().all(|&s| s));
+    }
+
+    #[test]
+    fn every_leaf_holds_exactly_the_items_overlapping_its_cell() {
+        let mut rng = crate::math::Rng::new(17);
+        let mut f = |lo: f32, hi: f32| lo + (hi - lo) * rng.next_f32();
+        let boxes: Vec<Aabb> = (0..3000)
+            .map(|_| {
+                let c = Vec3::new(f(-8.0, 8.0), f(-2.0, 2.0), f(-8.0, 8.0));
+                let h = Vec3::new(f(0.0, 0.4), f(0.0, 0.4), f(0.0, 0.4));
+                Aabb::new(c - h, c + h)
+            })
+            .collect();
+        let tree = Octree::build(&boxes);
+        let scene = boxes.iter().fold(Aabb::EMPTY, |a, &b| a.union(b));
+        let pad = padding(&scene);
+        let padded: Vec<Aabb> = boxes
+            .iter()
+            .map(|b| Aabb::new(b.min - pad, b.max + pad))
+            .collect();
+        // Walk the tree with each node's cell; a leaf's items, in order, must be every
+        // item whose padded box overlaps its cell (overlapping a cell implies overlapping
+        // all its ancestors, so no split may lose or add one).
+        let mut leaves = 0;
+        let mut todo = vec![(0usize, tree.root, tree.root.center(), 0usize)];
+        while let Some((index, cell, center, depth)) = todo.pop() {
+            let n = tree.nodes[index];
+            if n.count == INNER {
+                let half = tree.halves[depth + 1];
+                for octant in 0..8 {
+                    todo.push((
+                        n.first as usize + octant,
+                        child_cell(cell, center, octant),
+                        child_center(center, half, octant),
+                        depth + 1,
+                    ));
+                }
+                continue;
+            }
+            leaves += 1;
+            let want: Vec<u32> = (0..boxes.len() as u32)
+                .filter(|&i| {
+                    let b = &padded[i as usize];
+                    b.min.cmple(cell.max).all() && b.max.cmpge(cell.min).all()
+                })
+                .collect();
+            assert_eq!(
+                &tree.items[n.first as usize..(n.first + n.count) as usize],
+                &want[..]
+            );
+        }
+        assert!(leaves > 100, "{leaves} leaves");
     }
 
     #[test]
