@@ -29,7 +29,7 @@ mod triangles;
 pub use block::BlockTriangle;
 pub use triangles::{Hit, TraceOptions, TriangleBvh, TriangleRay};
 
-use super::{Closest, TraversalStats, TriangleHit};
+use super::{Bvh2, Closest, TraversalStats, TriangleHit};
 use crate::math::{Aabb, Ray, Vec3};
 use block::{TriBlock, block_hits};
 use lanes::{Lanes, Portable};
@@ -111,7 +111,16 @@ pub struct WideBvh {
     /// The CPU's AVX2 token, found once at build instead of on every ray.
     #[cfg(target_arch = "x86_64")]
     avx2: Option<lanes::Avx2>,
+    /// For at most [`SMALL`] items and no triangle blocks, the binary tree answers instead:
+    /// one wide node would hold them all, and its per-ray set-up (ray broadcast to the
+    /// lanes, child sort) costs more than the few scalar box tests it saves. On the
+    /// built-in six-object scene the whole render ran at 21-23 Mrays/s with the wide tree
+    /// against 27 with the binary one.
+    small: Option<Box<Bvh2>>,
 }
+
+/// Up to this many callback items, [`WideBvh`] uses the binary tree (see its `small`).
+pub const SMALL: usize = WIDTH;
 
 impl WideBvh {
     /// Over items `0..bounds.len()`, all tested through the callback.
@@ -149,6 +158,8 @@ impl WideBvh {
                 lanes,
             });
         }
+        let small =
+            (bounds.len() <= SMALL && blocks.is_empty()).then(|| Box::new(Bvh2::build(bounds)));
         Self {
             nodes: c.nodes,
             leaves,
@@ -156,6 +167,7 @@ impl WideBvh {
             blocks,
             #[cfg(target_arch = "x86_64")]
             avx2: lanes::Avx2::detect(),
+            small,
         }
     }
 
@@ -164,6 +176,7 @@ impl WideBvh {
             + self.leaves.len() * std::mem::size_of::<Leaf>()
             + self.items.len() * 4
             + self.blocks.len() * std::mem::size_of::<TriBlock>()
+            + self.small.as_ref().map_or(0, |b| b.memory_bytes())
     }
 
     pub fn node_count(&self) -> usize {
@@ -181,6 +194,10 @@ impl WideBvh {
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
+        if let Some(b) = &self.small {
+            let t = b.closest(ray, t_max, stats, test);
+            return Closest { t, triangle: None };
+        }
         #[cfg(target_arch = "x86_64")]
         if let Some(l) = self.avx2 {
             // SAFETY: `detect` (at build) found AVX2 and FMA on this CPU, the features
@@ -268,6 +285,9 @@ impl WideBvh {
     where
         F: FnMut(u32, f32) -> bool,
     {
+        if let Some(b) = &self.small {
+            return b.any(ray, t_max, stats, test);
+        }
         #[cfg(target_arch = "x86_64")]
         if let Some(l) = self.avx2 {
             // SAFETY: `detect` (at build) found AVX2 and FMA, the features `any_avx2` is
