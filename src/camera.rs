@@ -236,10 +236,26 @@ impl Camera {
         } else {
             (self.origin, 0.0)
         };
+        self.finish(origin, d, time, s, |lens| lens)
+    }
+
+    /// The ray from `origin` along the unnormalised pixel direction `d`: through the lens
+    /// point of `s` towards the focal plane when the camera has an aperture (`turn` maps
+    /// the lens offset into the frame), else the pinhole ray. Shared by both generators.
+    #[inline(always)]
+    fn finish(
+        &self,
+        origin: Vec3,
+        d: Vec3,
+        time: f32,
+        s: &CameraSample,
+        turn: impl FnOnce(Vec3) -> Vec3,
+    ) -> Ray {
         if self.lens_radius > 0.0 {
             let (lx, ly) = concentric_disk(s.lens);
             let focus = origin + d * self.focus_distance;
-            let o = origin + (self.right_unit * lx + self.up_unit * ly) * self.lens_radius;
+            let lens = turn(self.right_unit * lx + self.up_unit * ly);
+            let o = origin + lens * self.lens_radius;
             Ray {
                 origin: o,
                 dir: (focus - o).normalize(),
@@ -266,23 +282,7 @@ impl Camera {
         let d = q * (self.forward + self.right * u + self.up * v);
         let origin = self.origin + self.motion * s.time;
         let time = self.time_at(s.time);
-        if self.lens_radius > 0.0 {
-            let (lx, ly) = concentric_disk(s.lens);
-            let focus = origin + d * self.focus_distance;
-            let lens = q * (self.right_unit * lx + self.up_unit * ly);
-            let o = origin + lens * self.lens_radius;
-            Ray {
-                origin: o,
-                dir: (focus - o).normalize(),
-                time,
-            }
-        } else {
-            Ray {
-                origin,
-                dir: d.normalize(),
-                time,
-            }
-        }
+        self.finish(origin, d, time, s, |lens| q * lens)
     }
 
     pub fn new(desc: &CameraDesc, width: u32, height: u32) -> Result<Self, CameraError> {
