@@ -8,6 +8,7 @@ use crate::math::Rng;
 const PORTABLE: TraceOptions = TraceOptions {
     portable: true,
     packets: false,
+    single: false,
 };
 
 fn point(rng: &mut Rng, half: f32) -> Vec3 {
@@ -481,4 +482,44 @@ fn packets_find_the_single_ray_hits_with_less_node_work() {
         work.nodes,
         single.nodes
     );
+}
+
+/// The batch queries interleave incoherent rays (a stream per thread) and trace coherent
+/// ones one by one; either way each ray gets what it gets alone.
+#[test]
+fn interleaved_and_single_ray_batches_agree() {
+    let tris = soup(31, 5000);
+    let bvh = TriangleBvh::build(&tris);
+    let random = rays(131, 3000);
+    let camera = camera_rays(Vec3::new(0.5, 0.8, 3.0), 48);
+    assert!(!bvh.coherent(&random[..1024]));
+    assert!(bvh.coherent(&camera[..1024]));
+    let single = TraceOptions {
+        single: true,
+        ..TraceOptions::default()
+    };
+    // A batch mixing both kinds, and rays with an empty extent among them.
+    let mut all: Vec<TriangleRay> = random.iter().chain(&camera).copied().collect();
+    for k in (0..all.len()).step_by(97) {
+        all[k].t_max = all[k].t_min;
+    }
+    let mut hits = vec![Hit::MISS; all.len()];
+    let mut alone = hits.clone();
+    let mut any = vec![false; all.len()];
+    let mut any_alone = any.clone();
+    bvh.closest_batch(&all, &mut hits, TraceOptions::default());
+    bvh.closest_batch(&all, &mut alone, single);
+    bvh.any_batch(&all, &mut any, TraceOptions::default());
+    bvh.any_batch(&all, &mut any_alone, single);
+    let mut unused = TraversalStats::default();
+    let mut found = 0;
+    for (k, r) in all.iter().enumerate() {
+        let one = bvh.closest_one(Portable, r, &mut unused);
+        assert_eq!(hits[k], one, "ray {k}");
+        assert_eq!(alone[k], one, "ray {k}");
+        assert_eq!(any[k], one.prim != u32::MAX, "ray {k}");
+        assert_eq!(any_alone[k], any[k], "ray {k}");
+        found += (one.prim != u32::MAX) as usize;
+    }
+    assert!(found > all.len() / 5 && found < all.len(), "{found} hits");
 }

@@ -78,30 +78,73 @@ impl<L: Lanes> NodeTest<L> for RayLanes<L> {
 /// read (see the `SAFETY` notes at each read).
 type Stack = [MaybeUninit<(u32, f32)>; STACK];
 
-/// Closest hit: `leaf(index, &mut t_max)` tests one leaf's items and narrows `t_max`.
-#[inline(always)]
-pub(super) fn closest_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32, &mut f32)>(
-    l: L,
-    nodes: &[Node8],
-    ray: &T,
-    t_max: &mut f32,
-    visited: &mut u64,
-    mut leaf: F,
-) {
-    let mut stack: Stack = [MaybeUninit::uninit(); STACK];
-    let mut sp = 0usize;
-    let mut cur = 0u32;
-    loop {
-        if cur & LEAF_BIT == 0 {
-            let n = &nodes[cur as usize];
+/// One ray's closest-hit traversal as a state that can be resumed: [`ClosestWalk::step`]
+/// does one node visit or one leaf and says whether there is more to do. The single-ray
+/// query runs one walk to its end; the batch query of `triangles.rs` steps several walks in
+/// turn, so that the cache misses of different rays overlap (one ray's next node is
+/// always a load that waits on the node before it).
+pub(super) struct ClosestWalk {
+    stack: Stack,
+    sp: usize,
+    cur: u32,
+    /// The closest hit so far (the ray's extent to start with).
+    pub t_max: f32,
+}
+
+impl ClosestWalk {
+    /// A walk from the root, for hits closer than `t_max`.
+    #[inline(always)]
+    pub fn new(t_max: f32) -> Self {
+        Self {
+            stack: [MaybeUninit::uninit(); STACK],
+            sp: 0,
+            cur: 0,
+            t_max,
+        }
+    }
+
+    /// Starts over from the root, for a new ray (the stack stays where it is).
+    #[inline(always)]
+    pub fn restart(&mut self, t_max: f32) {
+        self.sp = 0;
+        self.cur = 0;
+        self.t_max = t_max;
+    }
+
+    /// One node or leaf: `leaf(index, &mut t_max)` tests a leaf's items and narrows
+    /// `t_max`. With `PREFETCH`, the node or leaf visited next is asked from memory now
+    /// (`prefetch_leaf(index)` for a leaf), to be there when this walk's turn comes again.
+    /// False when the walk is over.
+    #[inline(always)]
+    pub fn step<const PREFETCH: bool, L: Lanes, T: NodeTest<L>>(
+        &mut self,
+        l: L,
+        nodes: &[Node8],
+        ray: &T,
+        visited: &mut u64,
+        leaf: impl FnOnce(u32, &mut f32),
+        prefetch_leaf: impl Fn(u32),
+    ) -> bool {
+        let fetch = |r: u32| {
+            if PREFETCH {
+                if r & LEAF_BIT == 0 {
+                    prefetch_lines(&nodes[r as usize]);
+                } else {
+                    prefetch_leaf(r & !LEAF_BIT);
+                }
+            }
+        };
+        if self.cur & LEAF_BIT == 0 {
+            let n = &nodes[self.cur as usize];
             *visited += 1;
-            let (mut mask, tn) = ray.hit(l, n, *t_max);
+            let (mut mask, tn) = ray.hit(l, n, self.t_max);
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if mask == 0 {
-                    cur = n.child[first];
-                    continue;
+                    self.cur = n.child[first];
+                    fetch(self.cur);
+                    return true;
                 }
                 // Two or more: sort by entry distance (insertion sort, at most eight),
                 // push all but the nearest far-to-near, go on with the nearest.
@@ -121,29 +164,130 @@ pub(super) fn closest_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32, &mut f32)>(
                     k += 1;
                 }
                 for &h in &hits[..k - 1] {
-                    stack[sp] = MaybeUninit::new(h);
-                    sp += 1;
+                    self.stack[self.sp] = MaybeUninit::new(h);
+                    self.sp += 1;
                 }
-                cur = hits[k - 1].0;
-                continue;
+                self.cur = hits[k - 1].0;
+                fetch(self.cur);
+                return true;
             }
         } else {
-            leaf(cur & !LEAF_BIT, t_max);
+            leaf(self.cur & !LEAF_BIT, &mut self.t_max);
         }
         // Pop the nearest waiting child that the closest hit so far does not hide.
         loop {
-            if sp == 0 {
-                return;
+            if self.sp == 0 {
+                return false;
             }
-            sp -= 1;
+            self.sp -= 1;
             // SAFETY: entries `0..sp` (before the decrement) were all written by the
             // pushes above; `sp` only counts written entries.
-            let (r, t) = unsafe { stack[sp].assume_init() };
-            if t <= *t_max {
-                cur = r;
-                break;
+            let (r, t) = unsafe { self.stack[self.sp].assume_init() };
+            if t <= self.t_max {
+                self.cur = r;
+                fetch(r);
+                return true;
             }
         }
+    }
+}
+
+/// Closest hit: `leaf(index, &mut t_max)` tests one leaf's items and narrows `t_max`.
+#[inline(always)]
+pub(super) fn closest_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32, &mut f32)>(
+    l: L,
+    nodes: &[Node8],
+    ray: &T,
+    t_max: &mut f32,
+    visited: &mut u64,
+    mut leaf: F,
+) {
+    let mut w = ClosestWalk::new(*t_max);
+    while w.step::<false, _, _>(l, nodes, ray, visited, &mut leaf, |_| {}) {}
+    *t_max = w.t_max;
+}
+
+/// One ray's any-hit traversal as a state that can be resumed, as [`ClosestWalk`].
+pub(super) struct AnyWalk {
+    stack: [MaybeUninit<u32>; STACK],
+    sp: usize,
+    cur: u32,
+}
+
+/// Where an [`AnyWalk`] stands after a step.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(super) enum AnyStep {
+    More,
+    Blocked,
+    Clear,
+}
+
+impl AnyWalk {
+    #[inline(always)]
+    pub fn new() -> Self {
+        Self {
+            stack: [MaybeUninit::uninit(); STACK],
+            sp: 0,
+            cur: 0,
+        }
+    }
+
+    /// Starts over from the root, for a new ray.
+    #[inline(always)]
+    pub fn restart(&mut self) {
+        self.sp = 0;
+        self.cur = 0;
+    }
+
+    /// One node or leaf, as [`ClosestWalk::step`]; `leaf(index)` is true when one of the
+    /// leaf's items blocks the ray.
+    #[inline(always)]
+    pub fn step<const PREFETCH: bool, L: Lanes, T: NodeTest<L>>(
+        &mut self,
+        l: L,
+        nodes: &[Node8],
+        ray: &T,
+        t_max: f32,
+        visited: &mut u64,
+        leaf: impl FnOnce(u32) -> bool,
+        prefetch_leaf: impl Fn(u32),
+    ) -> AnyStep {
+        let fetch = |r: u32| {
+            if PREFETCH {
+                if r & LEAF_BIT == 0 {
+                    prefetch_lines(&nodes[r as usize]);
+                } else {
+                    prefetch_leaf(r & !LEAF_BIT);
+                }
+            }
+        };
+        if self.cur & LEAF_BIT == 0 {
+            let n = &nodes[self.cur as usize];
+            *visited += 1;
+            let (mut mask, _) = ray.hit(l, n, t_max);
+            if mask != 0 {
+                self.cur = n.child[mask.trailing_zeros() as usize];
+                fetch(self.cur);
+                mask &= mask - 1;
+                while mask != 0 {
+                    self.stack[self.sp] =
+                        MaybeUninit::new(n.child[mask.trailing_zeros() as usize]);
+                    self.sp += 1;
+                    mask &= mask - 1;
+                }
+                return AnyStep::More;
+            }
+        } else if leaf(self.cur & !LEAF_BIT) {
+            return AnyStep::Blocked;
+        }
+        if self.sp == 0 {
+            return AnyStep::Clear;
+        }
+        self.sp -= 1;
+        // SAFETY: entries below the old `sp` were all written by the pushes above.
+        self.cur = unsafe { self.stack[self.sp].assume_init() };
+        fetch(self.cur);
+        AnyStep::More
     }
 }
 
@@ -157,32 +301,39 @@ pub(super) fn any_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
     visited: &mut u64,
     mut leaf: F,
 ) -> bool {
-    let mut stack: [MaybeUninit<u32>; STACK] = [MaybeUninit::uninit(); STACK];
-    let mut sp = 0usize;
-    let mut cur = 0u32;
+    let mut w = AnyWalk::new();
     loop {
-        if cur & LEAF_BIT == 0 {
-            let n = &nodes[cur as usize];
-            *visited += 1;
-            let (mut mask, _) = ray.hit(l, n, t_max);
-            if mask != 0 {
-                cur = n.child[mask.trailing_zeros() as usize];
-                mask &= mask - 1;
-                while mask != 0 {
-                    stack[sp] = MaybeUninit::new(n.child[mask.trailing_zeros() as usize]);
-                    sp += 1;
-                    mask &= mask - 1;
-                }
-                continue;
-            }
-        } else if leaf(cur & !LEAF_BIT) {
-            return true;
+        match w.step::<false, _, _>(l, nodes, ray, t_max, visited, &mut leaf, |_| {}) {
+            AnyStep::More => {}
+            AnyStep::Blocked => return true,
+            AnyStep::Clear => return false,
         }
-        if sp == 0 {
-            return false;
-        }
-        sp -= 1;
-        // SAFETY: entries below the old `sp` were all written by the pushes above.
-        cur = unsafe { stack[sp].assume_init() };
     }
+}
+
+/// Asks for the cache lines of `x` (a hint: it never faults and changes no value).
+#[inline(always)]
+pub(super) fn prefetch_lines<X>(x: &X) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = (x as *const X).cast::<i8>();
+        let size = std::mem::size_of::<X>();
+        if size == 0 {
+            return;
+        }
+        let mut off = 0;
+        while off < size {
+            // SAFETY: SSE is part of x86-64, so `prefetcht0` exists on every CPU this
+            // code runs on; a prefetch reads nothing architecturally and never faults,
+            // and the address stays inside `x`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(off)) };
+            off += 64;
+        }
+        // The last line, when `x` does not start on a line boundary.
+        // SAFETY: as above; `size - 1` is the last byte of `x`.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(size - 1)) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }

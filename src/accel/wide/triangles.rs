@@ -6,12 +6,49 @@
 use super::block::{BlockTriangle, TriBlock, block_hits};
 use super::lanes::{Lanes, Portable};
 use super::packet::{PACKET, packet_bounds, ray_enters};
-use super::traverse::{RayLanes, any_core, closest_core};
+use super::traverse::{
+    AnyStep, AnyWalk, ClosestWalk, RayLanes, any_core, closest_core, prefetch_lines,
+};
 use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
 use crate::math::{Aabb, Vec3};
 use rayon::prelude::*;
 use std::sync::OnceLock;
+
+/// A ray being traced by a batch query: its lanes, its answer so far (or extent), and
+/// where the answer goes.
+struct Live<L: Lanes, S> {
+    ray: RayLanes<L>,
+    state: S,
+    index: usize,
+}
+
+/// What a [`Live`] ray starts with: a miss for closest hits, its extent for any hits.
+trait StartState {
+    fn for_ray(self, ray: &TriangleRay) -> Self;
+}
+
+impl StartState for Hit {
+    fn for_ray(self, _: &TriangleRay) -> Self {
+        Hit::MISS
+    }
+}
+
+impl StartState for f32 {
+    fn for_ray(self, ray: &TriangleRay) -> Self {
+        ray.t_max
+    }
+}
+
+/// Consecutive rays whose directions are closer than about 1.8° (this is the cosine's
+/// square) and whose origins coincide count as coherent (see
+/// [`TriangleBvh::closest_batch`]).
+const COHERENT_COS2: f32 = 0.999;
+/// Pairs of consecutive rays [`TriangleBvh::coherent`] looks at.
+const COHERENCE_SAMPLES: usize = 64;
+
+/// Rays a thread's batch query walks in turn (see [`TriangleBvh::closest_batch`]).
+pub const STREAM: usize = 8;
 
 /// A ray as `whitted bench rays` reads it: hits count for `t_min < t < t_max`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -44,6 +81,10 @@ pub struct TraceOptions {
     pub portable: bool,
     /// Runs of [`PACKET`] coherent rays as packets (see `packet.rs`); others one by one.
     pub packets: bool,
+    /// Every ray walked on its own, one after another, never interleaved with others
+    /// (for comparison: the default interleaves incoherent rays, see
+    /// [`TriangleBvh::closest_batch`]).
+    pub single: bool,
 }
 
 /// A wide BVH over triangles, with their data in its leaves.
@@ -153,6 +194,12 @@ impl TriangleBvh {
     }
 
     /// Closest hits of `rays` into `out` (same length), in parallel over rayon's pool.
+    ///
+    /// Each thread takes chunks of 1024 rays. A chunk of coherent rays (neighbours that
+    /// start together and go almost the same way, see [`Self::coherent`]) is traced ray
+    /// after ray: each finds its nodes in the cache. Other chunks are traced [`STREAM`]
+    /// rays at a time in turn, each asking for its next node before the next ray's step,
+    /// so that their cache misses overlap. The hits are the same either way.
     pub fn closest_batch(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one hit per ray");
         const CHUNK: usize = 1024;
@@ -177,10 +224,10 @@ impl TriangleBvh {
             && let Some(l) = self.avx2
         {
             // SAFETY: `detect` found AVX2 and FMA, the features `closest_avx2` is built for.
-            unsafe { self.closest_avx2(l, rays, out, opts.packets) };
+            unsafe { self.closest_avx2(l, rays, out, opts) };
             return;
         }
-        self.closest_lanes(Portable, rays, out, opts.packets);
+        self.closest_lanes(Portable, rays, out, opts);
     }
 
     /// Any-hit answers on the calling thread.
@@ -190,10 +237,10 @@ impl TriangleBvh {
             && let Some(l) = self.avx2
         {
             // SAFETY: `detect` found AVX2 and FMA, the features `any_avx2` is built for.
-            unsafe { self.any_avx2(l, rays, out, opts.packets) };
+            unsafe { self.any_avx2(l, rays, out, opts) };
             return;
         }
-        self.any_lanes(Portable, rays, out, opts.packets);
+        self.any_lanes(Portable, rays, out, opts);
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -203,9 +250,9 @@ impl TriangleBvh {
         l: super::lanes::Avx2,
         rays: &[TriangleRay],
         out: &mut [Hit],
-        packets: bool,
+        opts: TraceOptions,
     ) {
-        self.closest_lanes(l, rays, out, packets);
+        self.closest_lanes(l, rays, out, opts);
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -215,9 +262,9 @@ impl TriangleBvh {
         l: super::lanes::Avx2,
         rays: &[TriangleRay],
         out: &mut [bool],
-        packets: bool,
+        opts: TraceOptions,
     ) {
-        self.any_lanes(l, rays, out, packets);
+        self.any_lanes(l, rays, out, opts);
     }
 
     /// Nodes visited and leaf blocks tested by `rays` (closest hit, then any hit), on
@@ -248,7 +295,11 @@ impl TriangleBvh {
     }
 
     #[inline(always)]
-    fn closest_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [Hit], packets: bool) {
+    fn closest_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
+        let TraceOptions { packets, single, .. } = opts;
+        if !packets && !single && !self.coherent(rays) {
+            return self.closest_stream(l, rays, out);
+        }
         let mut unused = TraversalStats::default();
         for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
             if !(packets && self.closest_packet(l, rays, out, &mut unused)) {
@@ -260,7 +311,11 @@ impl TriangleBvh {
     }
 
     #[inline(always)]
-    fn any_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [bool], packets: bool) {
+    fn any_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
+        let TraceOptions { packets, single, .. } = opts;
+        if !packets && !single && !self.coherent(rays) {
+            return self.any_stream(l, rays, out);
+        }
         let mut unused = TraversalStats::default();
         for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
             if !(packets && self.any_packet(l, rays, out, &mut unused)) {
@@ -269,6 +324,151 @@ impl TriangleBvh {
                 }
             }
         }
+    }
+
+    /// Whether most rays of `rays` start where the ray before them starts and go almost
+    /// its way, as neighbouring camera rays do. Such a ray finds the nodes it needs in
+    /// the cache, fetched by the ray before it, and is traced faster alone than in a
+    /// stream, whose bookkeeping then buys nothing.
+    /// Judged on [`COHERENCE_SAMPLES`] pairs spread over `rays`, a small cost next to
+    /// tracing them.
+    pub(super) fn coherent(&self, rays: &[TriangleRay]) -> bool {
+        let pairs = rays.len().saturating_sub(1);
+        if pairs == 0 {
+            return true;
+        }
+        let step = pairs.div_ceil(COHERENCE_SAMPLES);
+        let tol2 = self.origin_tolerance * self.origin_tolerance;
+        let (mut close, mut seen) = (0, 0);
+        for k in (0..pairs).step_by(step) {
+            let (a, b) = (&rays[k], &rays[k + 1]);
+            let dot = a.dir.dot(b.dir);
+            close += ((a.origin - b.origin).length_squared() <= tol2
+                && dot > 0.0
+                && dot * dot >= COHERENT_COS2 * a.dir.length_squared() * b.dir.length_squared())
+                as usize;
+            seen += 1;
+        }
+        2 * close > seen
+    }
+
+    /// Closest hits of `rays`, [`STREAM`] rays at a time in turn: each step of a ray (one
+    /// node or one leaf) asks for the memory of its next step before the thread moves on
+    /// to the next ray, so that on trees larger than the caches the rays' misses overlap
+    /// instead of queueing one after another. Each ray's walk and hit are those of
+    /// [`Self::closest_one`].
+    #[inline(always)]
+    fn closest_stream<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [Hit]) {
+        let blocks = &self.blocks;
+        out.fill(Hit::MISS);
+        let mut next = 0;
+        // The walks stay in place (each holds its stack) and restart for each new ray.
+        let mut walks: [ClosestWalk; STREAM] = std::array::from_fn(|_| ClosestWalk::new(0.0));
+        let mut slots: [Option<Live<L, Hit>>; STREAM] = std::array::from_fn(|_| None);
+        for (slot, walk) in slots.iter_mut().zip(&mut walks) {
+            *slot = self.start(l, rays, &mut next, Hit::MISS, |t| walk.restart(t));
+        }
+        let mut visited = 0u64;
+        let mut live = slots.iter().filter(|s| s.is_some()).count();
+        while live > 0 {
+            for (slot, walk) in slots.iter_mut().zip(&mut walks) {
+                let Some(s) = slot else { continue };
+                let hit = &mut s.state;
+                let more = walk.step::<true, _, _>(
+                    l,
+                    &self.nodes,
+                    &s.ray,
+                    &mut visited,
+                    |leaf, t_max| {
+                        let b = &blocks[leaf as usize];
+                        let h = block_hits(l, b, &s.ray, *t_max);
+                        let mut mask = h.mask;
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            if h.t[i] < *t_max {
+                                *t_max = h.t[i];
+                                *hit = Hit {
+                                    t: h.t[i],
+                                    prim: b.ids[i],
+                                };
+                            }
+                        }
+                    },
+                    |leaf| prefetch_lines(&blocks[leaf as usize]),
+                );
+                if !more {
+                    out[s.index] = s.state;
+                    *slot = self.start(l, rays, &mut next, Hit::MISS, |t| walk.restart(t));
+                    live -= slot.is_none() as usize;
+                }
+            }
+        }
+    }
+
+    /// Any-hit answers of `rays`, [`STREAM`] at a time in turn, as [`Self::closest_stream`].
+    #[inline(always)]
+    fn any_stream<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [bool]) {
+        let blocks = &self.blocks;
+        out.fill(false);
+        let mut next = 0;
+        let mut walks: [AnyWalk; STREAM] = std::array::from_fn(|_| AnyWalk::new());
+        // A live ray's state is its extent.
+        let mut slots: [Option<Live<L, f32>>; STREAM] = std::array::from_fn(|_| None);
+        for (slot, walk) in slots.iter_mut().zip(&mut walks) {
+            *slot = self.start(l, rays, &mut next, 0.0, |_| walk.restart());
+        }
+        let mut visited = 0u64;
+        let mut live = slots.iter().filter(|s| s.is_some()).count();
+        while live > 0 {
+            for (slot, walk) in slots.iter_mut().zip(&mut walks) {
+                let Some(s) = slot else { continue };
+                let t_max = s.state;
+                let step = walk.step::<true, _, _>(
+                    l,
+                    &self.nodes,
+                    &s.ray,
+                    t_max,
+                    &mut visited,
+                    |leaf| block_hits(l, &blocks[leaf as usize], &s.ray, t_max).mask != 0,
+                    |leaf| prefetch_lines(&blocks[leaf as usize]),
+                );
+                if step != AnyStep::More {
+                    out[s.index] = step == AnyStep::Blocked;
+                    *slot = self.start(l, rays, &mut next, 0.0, |_| walk.restart());
+                    live -= slot.is_none() as usize;
+                }
+            }
+        }
+    }
+
+    /// The next ray from `rays[*next..]` that can hit something (the others are skipped:
+    /// their answers stay misses), with its walk restarted by `restart(t_max)`. `state`
+    /// is the closest hit's start value; any-hit keeps the extent there instead.
+    #[inline(always)]
+    fn start<L: Lanes, S: Copy + StartState>(
+        &self,
+        l: L,
+        rays: &[TriangleRay],
+        next: &mut usize,
+        state: S,
+        restart: impl FnOnce(f32),
+    ) -> Option<Live<L, S>> {
+        while *next < rays.len() {
+            let (k, ray) = (*next, &rays[*next]);
+            *next += 1;
+            if !self.blocks.is_empty()
+                && ray.t_min.partial_cmp(&ray.t_max) == Some(std::cmp::Ordering::Less)
+            {
+                restart(ray.t_max);
+                return Some(Live {
+                    ray: RayLanes::new(l, ray.origin, ray.dir, ray.t_min),
+                    state: state.for_ray(ray),
+                    index: k,
+                });
+            }
+        }
+        None
     }
 
     /// Traces `rays` (at most [`PACKET`]) as one packet if they are coherent, and says

@@ -39,6 +39,10 @@ pub struct RaysArgs {
     /// default: slower than single rays on the comparator's camera rays (ARCHITECTURE.md).
     #[arg(long)]
     pub packets: bool,
+    /// Trace every ray on its own, one after another. By default a thread interleaves
+    /// incoherent rays, eight at a time, so that their cache misses overlap.
+    #[arg(long)]
+    pub single: bool,
 }
 
 pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
@@ -86,6 +90,7 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     let opts = TraceOptions {
         portable: args.portable,
         packets: args.packets,
+        single: args.single,
     };
     // The work per ray, counted on a sample (deterministic, unlike the timings).
     // Runs of 16 neighbouring rays, so that packets form as in the timed passes.
