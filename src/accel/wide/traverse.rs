@@ -74,29 +74,40 @@ impl<L: Lanes> NodeTest<L> for RayLanes<L> {
     }
 }
 
-/// An uninitialised stack: only entries below the stack pointer, which were written, are
-/// read (see the `SAFETY` notes at each read).
-type Stack = [MaybeUninit<(u32, f32)>; STACK];
+/// A closest-hit walk's stack: waiting children and their entry distances. It starts
+/// uninitialised ([`new_stack`]); only entries below the stack pointer, which were written,
+/// are read (see the `SAFETY` notes at each read). The walks borrow their stacks: a stack
+/// inside the walk was zeroed (4 KB) at every ray, since LLVM merges the walk's zeroed
+/// fields and the undefined stack into one `memset`.
+pub(super) type Stack = [MaybeUninit<(u32, f32)>; STACK];
+/// An any-hit walk's stack, as [`Stack`].
+pub(super) type AnyStack = [MaybeUninit<u32>; STACK];
+
+/// A stack with nothing written.
+#[inline(always)]
+pub(super) fn new_stack<T: Copy>() -> [MaybeUninit<T>; STACK] {
+    [MaybeUninit::uninit(); STACK]
+}
 
 /// One ray's closest-hit traversal as a state that can be resumed: [`ClosestWalk::step`]
 /// does one node visit or one leaf and says whether there is more to do. The single-ray
 /// query runs one walk to its end; the batch query of `triangles.rs` steps several walks in
 /// turn, so that the cache misses of different rays overlap (one ray's next node is
 /// always a load that waits on the node before it).
-pub(super) struct ClosestWalk {
-    stack: Stack,
+pub(super) struct ClosestWalk<'s> {
+    stack: &'s mut Stack,
     sp: usize,
     cur: u32,
     /// The closest hit so far (the ray's extent to start with).
     pub t_max: f32,
 }
 
-impl ClosestWalk {
-    /// A walk from the root, for hits closer than `t_max`.
+impl<'s> ClosestWalk<'s> {
+    /// A walk from the root, for hits closer than `t_max`, on `stack`.
     #[inline(always)]
-    pub fn new(t_max: f32) -> Self {
+    pub fn new(stack: &'s mut Stack, t_max: f32) -> Self {
         Self {
-            stack: [MaybeUninit::uninit(); STACK],
+            stack,
             sp: 0,
             cur: 0,
             t_max,
@@ -202,16 +213,19 @@ pub(super) fn closest_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32, &mut f32)>(
     visited: &mut u64,
     mut leaf: F,
 ) {
-    let mut w = ClosestWalk::new(*t_max);
+    let mut stack = new_stack();
+    let mut w = ClosestWalk::new(&mut stack, *t_max);
     while w.step::<false, _, _>(l, nodes, ray, visited, &mut leaf, |_| {}) {}
     *t_max = w.t_max;
 }
 
 /// One ray's any-hit traversal as a state that can be resumed, as [`ClosestWalk`].
-pub(super) struct AnyWalk {
-    stack: [MaybeUninit<u32>; STACK],
+pub(super) struct AnyWalk<'s> {
+    stack: &'s mut AnyStack,
     sp: usize,
     cur: u32,
+    /// The ray's extent: hits count before this.
+    pub t_max: f32,
 }
 
 /// Where an [`AnyWalk`] stands after a step.
@@ -222,21 +236,23 @@ pub(super) enum AnyStep {
     Clear,
 }
 
-impl AnyWalk {
+impl<'s> AnyWalk<'s> {
     #[inline(always)]
-    pub fn new() -> Self {
+    pub fn new(stack: &'s mut AnyStack, t_max: f32) -> Self {
         Self {
-            stack: [MaybeUninit::uninit(); STACK],
+            stack,
             sp: 0,
             cur: 0,
+            t_max,
         }
     }
 
     /// Starts over from the root, for a new ray.
     #[inline(always)]
-    pub fn restart(&mut self) {
+    pub fn restart(&mut self, t_max: f32) {
         self.sp = 0;
         self.cur = 0;
+        self.t_max = t_max;
     }
 
     /// One node or leaf, as [`ClosestWalk::step`]; `leaf(index)` is true when one of the
@@ -247,7 +263,6 @@ impl AnyWalk {
         l: L,
         nodes: &[Node8],
         ray: &T,
-        t_max: f32,
         visited: &mut u64,
         leaf: impl FnOnce(u32) -> bool,
         prefetch_leaf: impl Fn(u32),
@@ -264,14 +279,13 @@ impl AnyWalk {
         if self.cur & LEAF_BIT == 0 {
             let n = &nodes[self.cur as usize];
             *visited += 1;
-            let (mut mask, _) = ray.hit(l, n, t_max);
+            let (mut mask, _) = ray.hit(l, n, self.t_max);
             if mask != 0 {
                 self.cur = n.child[mask.trailing_zeros() as usize];
                 fetch(self.cur);
                 mask &= mask - 1;
                 while mask != 0 {
-                    self.stack[self.sp] =
-                        MaybeUninit::new(n.child[mask.trailing_zeros() as usize]);
+                    self.stack[self.sp] = MaybeUninit::new(n.child[mask.trailing_zeros() as usize]);
                     self.sp += 1;
                     mask &= mask - 1;
                 }
@@ -301,9 +315,10 @@ pub(super) fn any_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
     visited: &mut u64,
     mut leaf: F,
 ) -> bool {
-    let mut w = AnyWalk::new();
+    let mut stack = new_stack();
+    let mut w = AnyWalk::new(&mut stack, t_max);
     loop {
-        match w.step::<false, _, _>(l, nodes, ray, t_max, visited, &mut leaf, |_| {}) {
+        match w.step::<false, _, _>(l, nodes, ray, visited, &mut leaf, |_| {}) {
             AnyStep::More => {}
             AnyStep::Blocked => return true,
             AnyStep::Clear => return false,

@@ -7,7 +7,8 @@ use super::block::{BlockTriangle, TriBlock, block_hits};
 use super::lanes::{Lanes, Portable};
 use super::packet::{PACKET, packet_bounds, ray_enters};
 use super::traverse::{
-    AnyStep, AnyWalk, ClosestWalk, RayLanes, any_core, closest_core, prefetch_lines,
+    AnyStack, AnyStep, AnyWalk, ClosestWalk, RayLanes, Stack, any_core, closest_core, new_stack,
+    prefetch_lines,
 };
 use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
@@ -15,29 +16,12 @@ use crate::math::{Aabb, Vec3};
 use rayon::prelude::*;
 use std::sync::OnceLock;
 
-/// A ray being traced by a batch query: its lanes, its answer so far (or extent), and
-/// where the answer goes.
+/// A ray being traced by a batch query: its lanes, its answer so far (a hit; nothing for
+/// any-hit, whose walk ends at the first), and where the answer goes.
 struct Live<L: Lanes, S> {
     ray: RayLanes<L>,
     state: S,
     index: usize,
-}
-
-/// What a [`Live`] ray starts with: a miss for closest hits, its extent for any hits.
-trait StartState {
-    fn for_ray(self, ray: &TriangleRay) -> Self;
-}
-
-impl StartState for Hit {
-    fn for_ray(self, _: &TriangleRay) -> Self {
-        Hit::MISS
-    }
-}
-
-impl StartState for f32 {
-    fn for_ray(self, ray: &TriangleRay) -> Self {
-        ray.t_max
-    }
 }
 
 /// Consecutive rays whose directions are closer than about 1.8° (this is the cosine's
@@ -295,8 +279,16 @@ impl TriangleBvh {
     }
 
     #[inline(always)]
-    fn closest_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
-        let TraceOptions { packets, single, .. } = opts;
+    fn closest_lanes<L: Lanes>(
+        &self,
+        l: L,
+        rays: &[TriangleRay],
+        out: &mut [Hit],
+        opts: TraceOptions,
+    ) {
+        let TraceOptions {
+            packets, single, ..
+        } = opts;
         if !packets && !single && !self.coherent(rays) {
             return self.closest_stream(l, rays, out);
         }
@@ -311,8 +303,16 @@ impl TriangleBvh {
     }
 
     #[inline(always)]
-    fn any_lanes<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
-        let TraceOptions { packets, single, .. } = opts;
+    fn any_lanes<L: Lanes>(
+        &self,
+        l: L,
+        rays: &[TriangleRay],
+        out: &mut [bool],
+        opts: TraceOptions,
+    ) {
+        let TraceOptions {
+            packets, single, ..
+        } = opts;
         if !packets && !single && !self.coherent(rays) {
             return self.any_stream(l, rays, out);
         }
@@ -363,7 +363,8 @@ impl TriangleBvh {
         out.fill(Hit::MISS);
         let mut next = 0;
         // The walks stay in place (each holds its stack) and restart for each new ray.
-        let mut walks: [ClosestWalk; STREAM] = std::array::from_fn(|_| ClosestWalk::new(0.0));
+        let mut stacks: [Stack; STREAM] = [new_stack(); STREAM];
+        let mut walks = stacks.each_mut().map(|s| ClosestWalk::new(s, 0.0));
         let mut slots: [Option<Live<L, Hit>>; STREAM] = std::array::from_fn(|_| None);
         for (slot, walk) in slots.iter_mut().zip(&mut walks) {
             *slot = self.start(l, rays, &mut next, Hit::MISS, |t| walk.restart(t));
@@ -412,30 +413,29 @@ impl TriangleBvh {
         let blocks = &self.blocks;
         out.fill(false);
         let mut next = 0;
-        let mut walks: [AnyWalk; STREAM] = std::array::from_fn(|_| AnyWalk::new());
-        // A live ray's state is its extent.
-        let mut slots: [Option<Live<L, f32>>; STREAM] = std::array::from_fn(|_| None);
+        let mut stacks: [AnyStack; STREAM] = [new_stack(); STREAM];
+        let mut walks = stacks.each_mut().map(|s| AnyWalk::new(s, 0.0));
+        let mut slots: [Option<Live<L, ()>>; STREAM] = std::array::from_fn(|_| None);
         for (slot, walk) in slots.iter_mut().zip(&mut walks) {
-            *slot = self.start(l, rays, &mut next, 0.0, |_| walk.restart());
+            *slot = self.start(l, rays, &mut next, (), |t| walk.restart(t));
         }
         let mut visited = 0u64;
         let mut live = slots.iter().filter(|s| s.is_some()).count();
         while live > 0 {
             for (slot, walk) in slots.iter_mut().zip(&mut walks) {
                 let Some(s) = slot else { continue };
-                let t_max = s.state;
+                let t_max = walk.t_max;
                 let step = walk.step::<true, _, _>(
                     l,
                     &self.nodes,
                     &s.ray,
-                    t_max,
                     &mut visited,
                     |leaf| block_hits(l, &blocks[leaf as usize], &s.ray, t_max).mask != 0,
                     |leaf| prefetch_lines(&blocks[leaf as usize]),
                 );
                 if step != AnyStep::More {
                     out[s.index] = step == AnyStep::Blocked;
-                    *slot = self.start(l, rays, &mut next, 0.0, |_| walk.restart());
+                    *slot = self.start(l, rays, &mut next, (), |t| walk.restart(t));
                     live -= slot.is_none() as usize;
                 }
             }
@@ -443,10 +443,10 @@ impl TriangleBvh {
     }
 
     /// The next ray from `rays[*next..]` that can hit something (the others are skipped:
-    /// their answers stay misses), with its walk restarted by `restart(t_max)`. `state`
-    /// is the closest hit's start value; any-hit keeps the extent there instead.
+    /// their answers stay misses), with its walk restarted by `restart(t_max)` and its
+    /// answer so far `state`.
     #[inline(always)]
-    fn start<L: Lanes, S: Copy + StartState>(
+    fn start<L: Lanes, S>(
         &self,
         l: L,
         rays: &[TriangleRay],
@@ -463,7 +463,7 @@ impl TriangleBvh {
                 restart(ray.t_max);
                 return Some(Live {
                     ray: RayLanes::new(l, ray.origin, ray.dir, ray.t_min),
-                    state: state.for_ray(ray),
+                    state,
                     index: k,
                 });
             }
