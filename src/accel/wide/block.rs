@@ -1,5 +1,5 @@
-//! A leaf's triangles as one block of eight lanes, and the one kernel that tests a ray
-//! against all of them: used by the scene's `bvh` accelerator ([`super::WideBvh`]) for its
+//! A leaf's triangles as one packed block of up to eight lanes, and the one kernel that
+//! tests a ray against all of them: used by the scene's `bvh` accelerator ([`super::WideBvh`]) for its
 //! triangle leaves and by the triangle-only [`super::TriangleBvh`].
 //!
 //! The kernel is Möller–Trumbore with exactly the float operations of the scalar test
@@ -33,39 +33,100 @@ impl BlockTriangle {
     }
 }
 
-/// Up to eight triangles, 320 bytes: `v0`, `e1`, `e2` as rows of eight lanes, then the
-/// triangles' ids (what the owner reports: an item or an input index). Unused lanes have
-/// zero edges (`det = 0`: never hit) and id `u32::MAX`.
-#[derive(Clone, Copy, Debug)]
-#[repr(C, align(32))]
-pub(super) struct TriBlock {
-    v0: [[f32; 8]; 3],
-    e1: [[f32; 8]; 3],
-    e2: [[f32; 8]; 3],
-    pub ids: [u32; 8],
+/// Words (`u32`) a triangle takes in a packed block: its nine floats and its id.
+pub(super) const WORDS: usize = 10;
+
+/// The packed blocks of all leaves, one flat array of words. A block of `n` triangles
+/// (1 to 8) starting at triangle `first` takes the words `10·first .. 10·(first + n)`:
+/// nine rows of `n` floats (`v0 x, y, z`, `e1 x, y, z`, `e2 x, y, z`, as bits) and then
+/// the `n` ids (what the owner reports: an item or an input index), 40 bytes a triangle
+/// whatever the leaf's fill. The kernel reads a row with a masked load, so the lanes past
+/// `n` are zero (zero edges: `det = 0`, never hit) and no id or next block's word is
+/// ever fed to a float operation.
+#[derive(Clone, Debug, Default)]
+pub(super) struct BlockStore {
+    words: Vec<u32>,
 }
 
-const _: () = assert!(std::mem::size_of::<TriBlock>() == 320);
-
-impl TriBlock {
-    /// A block of `tris` (at most eight) with their ids, in lane order.
-    pub fn new(tris: impl IntoIterator<Item = (u32, BlockTriangle)>) -> Self {
-        let mut b = TriBlock {
-            v0: [[0.0; 8]; 3],
-            e1: [[0.0; 8]; 3],
-            e2: [[0.0; 8]; 3],
-            ids: [u32::MAX; 8],
-        };
-        for (lane, (id, t)) in tris.into_iter().enumerate() {
-            assert!(lane < 8, "a block holds at most eight triangles");
-            for a in 0..3 {
-                b.v0[a][lane] = t.v0[a];
-                b.e1[a][lane] = t.e1[a];
-                b.e2[a][lane] = t.e2[a];
-            }
-            b.ids[lane] = id;
+impl BlockStore {
+    /// Room for `triangles` triangles, all zero until written by [`pack`].
+    pub fn zeroed(triangles: usize) -> Self {
+        Self {
+            words: vec![0; WORDS * triangles],
         }
-        b
+    }
+
+    /// Appends a block of `tris` (1 to 8, in lane order) and returns its first triangle.
+    pub fn push(&mut self, tris: &[(u32, BlockTriangle)]) -> usize {
+        let first = self.words.len() / WORDS;
+        self.words.resize(self.words.len() + WORDS * tris.len(), 0);
+        pack(&mut self.words[WORDS * first..], tris);
+        first
+    }
+
+    /// The words, for filling blocks in place (see [`pack`]).
+    pub fn words_mut(&mut self) -> &mut [u32] {
+        &mut self.words
+    }
+
+    /// The block of `n` triangles starting at triangle `first`.
+    #[inline(always)]
+    pub fn block(&self, first: usize, n: usize) -> Block<'_> {
+        Block {
+            words: &self.words[WORDS * first..WORDS * (first + n)],
+            n,
+        }
+    }
+
+    /// Triangles held.
+    pub fn triangles(&self) -> usize {
+        self.words.len() / WORDS
+    }
+
+    pub fn memory_bytes(&self) -> usize {
+        self.words.len() * 4
+    }
+}
+
+/// Writes `tris` (1 to 8) as one packed block into the first `10 · tris.len()` words of
+/// `out`.
+pub(super) fn pack(out: &mut [u32], tris: &[(u32, BlockTriangle)]) {
+    let n = tris.len();
+    assert!((1..=8).contains(&n), "a block holds one to eight triangles");
+    for (lane, (id, t)) in tris.iter().enumerate() {
+        for a in 0..3 {
+            out[a * n + lane] = t.v0[a].to_bits();
+            out[(3 + a) * n + lane] = t.e1[a].to_bits();
+            out[(6 + a) * n + lane] = t.e2[a].to_bits();
+        }
+        out[9 * n + lane] = *id;
+    }
+}
+
+/// One packed block: `n` triangles' rows and ids (see [`BlockStore`]).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Block<'a> {
+    words: &'a [u32],
+    n: usize,
+}
+
+impl Block<'_> {
+    /// Row `k` (0-2: `v0`, 3-5: `e1`, 6-8: `e2`), zero past the block's triangles.
+    #[inline(always)]
+    fn row<L: Lanes>(&self, l: L, k: usize) -> L::F {
+        l.load_prefix(&self.words[k * self.n..(k + 1) * self.n])
+    }
+
+    /// The block's words (for prefetching them).
+    #[inline(always)]
+    pub fn words(&self) -> &[u32] {
+        self.words
+    }
+
+    /// The id of the triangle in lane `lane`.
+    #[inline(always)]
+    pub fn id(&self, lane: usize) -> u32 {
+        self.words[9 * self.n + lane]
     }
 }
 
@@ -78,14 +139,14 @@ pub(super) struct BlockHits {
     pub v: [f32; 8],
 }
 
-/// The ray against the block's eight triangles: lane `i` is hit when the scalar test
+/// The ray against the block's triangles: lane `i` is hit when the scalar test
 /// would hit triangle `i` with `r.t_min < t < t_max`, and then `t`, `u`, `v` are the
 /// scalar test's values (see the module docs).
 #[inline(always)]
-pub(super) fn block_hits<L: Lanes>(l: L, b: &TriBlock, r: &RayLanes<L>, t_max: f32) -> BlockHits {
+pub(super) fn block_hits<L: Lanes>(l: L, b: Block<'_>, r: &RayLanes<L>, t_max: f32) -> BlockHits {
     let [dx, dy, dz] = r.d;
-    let e1 = [l.load(&b.e1[0]), l.load(&b.e1[1]), l.load(&b.e1[2])];
-    let e2 = [l.load(&b.e2[0]), l.load(&b.e2[1]), l.load(&b.e2[2])];
+    let e1 = [b.row(l, 3), b.row(l, 4), b.row(l, 5)];
+    let e2 = [b.row(l, 6), b.row(l, 7), b.row(l, 8)];
     // `x·y − z·w`, never fused.
     let det2 = |x, y, z, w| l.sub(l.mul(x, y), l.mul(z, w));
     // `(a·b + c·d) + e·f`, never fused: glam's `dot`.
@@ -104,9 +165,9 @@ pub(super) fn block_hits<L: Lanes>(l: L, b: &TriBlock, r: &RayLanes<L>, t_max: f
     let det = dot(e1, p);
     let inv = l.div(l.splat(1.0), det);
     let s = [
-        l.sub(r.o[0], l.load(&b.v0[0])),
-        l.sub(r.o[1], l.load(&b.v0[1])),
-        l.sub(r.o[2], l.load(&b.v0[2])),
+        l.sub(r.o[0], b.row(l, 0)),
+        l.sub(r.o[1], b.row(l, 1)),
+        l.sub(r.o[2], b.row(l, 2)),
     ];
     let u = l.mul(dot(s, p), inv);
     let (zero, one) = (l.splat(0.0), l.splat(1.0));
@@ -132,7 +193,9 @@ pub(super) fn block_hits<L: Lanes>(l: L, b: &TriBlock, r: &RayLanes<L>, t_max: f
     let t = l.mul(dot(e2, q), inv);
     mask &= l.lt(l.splat(r.t_min), t) & l.lt(t, l.splat(t_max));
     BlockHits {
-        mask: mask & 0xff,
+        // Lanes past the block's triangles are never hit (zero edges); the mask says so
+        // explicitly, so that no caller reads an id past the block.
+        mask: mask & ((1 << b.n) - 1),
         t: l.store(t),
         u: l.store(u),
         v: l.store(v),

@@ -15,6 +15,10 @@ pub trait Lanes: Copy {
     type F: Copy;
     fn splat(self, x: f32) -> Self::F;
     fn load(self, p: &[f32; 8]) -> Self::F;
+    /// The first `w.len()` lanes (at most eight are read) are the floats whose bits are
+    /// `w`, the others `0.0`: a masked load, so the words past `w`, which may be ids or
+    /// the next block, never reach a float operation.
+    fn load_prefix(self, w: &[u32]) -> Self::F;
     fn store(self, a: Self::F) -> [f32; 8];
     fn add(self, a: Self::F, b: Self::F) -> Self::F;
     fn sub(self, a: Self::F, b: Self::F) -> Self::F;
@@ -57,6 +61,14 @@ impl Lanes for Portable {
     #[inline(always)]
     fn load(self, p: &[f32; 8]) -> [f32; 8] {
         *p
+    }
+    #[inline(always)]
+    fn load_prefix(self, w: &[u32]) -> [f32; 8] {
+        let mut out = [0.0f32; 8];
+        for (o, &w) in out.iter_mut().zip(w) {
+            *o = f32::from_bits(w);
+        }
+        out
     }
     #[inline(always)]
     fn store(self, a: [f32; 8]) -> [f32; 8] {
@@ -134,7 +146,8 @@ mod avx2 {
     // SAFETY (every method below): an `Avx2` value exists only after `detect` found AVX2
     // and FMA on this CPU, so the intrinsics' target features are present; loads and
     // stores go through `[f32; 8]` references, which are valid for 32 bytes
-    // (`loadu`/`storeu` need no alignment).
+    // (`loadu`/`storeu` need no alignment), and the masked load reads only the lanes
+    // its mask enables, which lie inside its slice.
     impl Lanes for Avx2 {
         type F = __m256;
         #[inline(always)]
@@ -146,6 +159,21 @@ mod avx2 {
         fn load(self, p: &[f32; 8]) -> __m256 {
             // SAFETY: see the impl.
             unsafe { _mm256_loadu_ps(p.as_ptr()) }
+        }
+        #[inline(always)]
+        fn load_prefix(self, w: &[u32]) -> __m256 {
+            let n = w.len().min(8) as i32;
+            // SAFETY: see the impl: lane `i` is enabled (its mask's sign bit set) exactly
+            // when `i < n`, and then `w[i]` exists; disabled lanes read nothing (no
+            // fault even past the allocation) and are zero. `u32` and `f32` have the
+            // same size and alignment.
+            unsafe {
+                let mask = _mm256_cmpgt_epi32(
+                    _mm256_set1_epi32(n),
+                    _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+                );
+                _mm256_maskload_ps(w.as_ptr().cast::<f32>(), mask)
+            }
         }
         #[inline(always)]
         fn store(self, a: __m256) -> [f32; 8] {
@@ -232,6 +260,27 @@ mod tests {
         assert_eq!(l.lt(va, vb), 0b1100_0001);
         assert_eq!(l.ne(va, vb), 0b1111_0101);
         assert_eq!(l.store(l.div(l.splat(1.0), l.splat(4.0)))[3], 0.25);
+        // Masked loads: the words' floats in the first lanes, zeros after, whatever
+        // follows the slice (here NaN and denormal bits, which must not leak in).
+        let words: Vec<u32> = a
+            .iter()
+            .map(|x| x.to_bits())
+            .chain([f32::NAN.to_bits(), 1, 2, 3, 4, 5, 6, 7])
+            .collect();
+        for n in 0..=8 {
+            let got = l.store(l.load_prefix(&words[..n]));
+            let want: [f32; 8] = std::array::from_fn(|i| if i < n { a[i] } else { 0.0 });
+            assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "n = {n}");
+            // A row that starts inside the words, as the packed blocks' rows do.
+            let got = l.store(l.load_prefix(&words[8..8 + n]));
+            let want: [u32; 8] = std::array::from_fn(|i| if i < n { words[8 + i] } else { 0 });
+            assert_eq!(got.map(f32::to_bits), want, "n = {n}");
+        }
+        // More than eight words: the first eight.
+        assert_eq!(
+            l.store(l.load_prefix(&words)).map(f32::to_bits),
+            a.map(f32::to_bits)
+        );
     }
 
     #[test]

@@ -4,9 +4,10 @@
 //! the children hit are visited nearest first, the others wait on a stack with their entry
 //! distance and are dropped when that lies beyond the closest hit found.
 //!
-//! Leaf triangles are stored as blocks of eight ([`block`]) and tested eight at a time by
-//! one kernel that does exactly the scalar triangle test's float operations, so its hits
-//! are the scalar ones bit for bit. Two users share the tree, its traversal
+//! Leaf triangles are stored as packed blocks of one to eight ([`block`]: 40 bytes a
+//! triangle, in one flat array) and tested eight lanes at a time by one kernel that does
+//! exactly the scalar triangle test's float operations, so its hits are the scalar ones
+//! bit for bit. Two users share the tree, its traversal
 //! ([`traverse`]) and the block kernel:
 //! - [`WideBvh`], the `bvh8` accelerator of the [`super::Accel`] enum: a leaf keeps its
 //!   plain triangles (untransformed `Triangle`s and `MeshTriangle`s, as the scene says) in
@@ -27,11 +28,11 @@ mod traverse;
 mod triangles;
 
 pub use block::BlockTriangle;
-pub use triangles::{Hit, TraceOptions, TriangleBvh, TriangleRay};
+pub use triangles::{Hit, MAX_TRIANGLES, TooManyTriangles, TraceOptions, TriangleBvh, TriangleRay};
 
 use super::{Bvh2, Closest, TraversalStats, TriangleHit};
 use crate::math::{Aabb, Ray, Vec3};
-use block::{TriBlock, block_hits};
+use block::{BlockStore, block_hits};
 use lanes::{Lanes, Portable};
 use traverse::{RayLanes, any_core, closest_core};
 
@@ -39,7 +40,9 @@ use traverse::{RayLanes, any_core, closest_core};
 pub const WIDTH: usize = 8;
 /// Largest leaf: one triangle block.
 pub const MAX_LEAF: usize = 8;
-/// A child reference with this bit set names a leaf (by its index), otherwise a node.
+/// A child reference with this bit set names a leaf, otherwise a node (by its index). For
+/// [`WideBvh`] the other bits are the leaf's index in its leaf table; for
+/// [`TriangleBvh`] they are the leaf's block itself (see `triangles.rs`).
 const LEAF_BIT: u32 = 0x8000_0000;
 /// The reference of an unused child slot (its box is empty, so it is never entered).
 const EMPTY_SLOT: u32 = u32::MAX;
@@ -84,9 +87,10 @@ impl Node8 {
     }
 }
 
-/// A leaf of [`WideBvh`]: its plain triangles as one block (`block`, or [`NO_BLOCK`]) of
-/// `lanes` triangles, and its other items as the range `first .. first + count` of
-/// `items`, tested through the caller's callback.
+/// A leaf of [`WideBvh`], 16 bytes: its plain triangles as the packed block of `lanes`
+/// triangles (none when 0) starting at triangle `block` of the block store, and its other
+/// items as the range `first .. first + count` of `items`, tested through the caller's
+/// callback.
 #[derive(Clone, Copy, Debug)]
 struct Leaf {
     first: u32,
@@ -95,7 +99,7 @@ struct Leaf {
     lanes: u32,
 }
 
-const NO_BLOCK: u32 = u32::MAX;
+const _: () = assert!(std::mem::size_of::<Leaf>() == 16);
 
 /// The `bvh8` accelerator: a wide BVH whose leaves hold at most [`MAX_LEAF`] items. The
 /// items that are plain triangles (given to [`WideBvh::build_with_triangles`]) are stored
@@ -107,7 +111,9 @@ pub struct WideBvh {
     nodes: Vec<Node8>,
     leaves: Vec<Leaf>,
     items: Vec<u32>,
-    blocks: Vec<TriBlock>,
+    blocks: BlockStore,
+    /// Leaves with a triangle block.
+    block_count: usize,
     /// The CPU's AVX2 token, found once at build instead of on every ray.
     #[cfg(target_arch = "x86_64")]
     avx2: Option<lanes::Avx2>,
@@ -137,17 +143,23 @@ impl WideBvh {
         let c = build::build(bounds, |i| tri(i as u32).is_some());
         let mut leaves = Vec::with_capacity(c.leaves.len());
         let mut items = Vec::new();
-        let mut blocks = Vec::new();
+        let mut blocks = BlockStore::default();
+        let mut block_count = 0;
         for &(first, count) in &c.leaves {
             let mine = &c.items[first as usize..(first + count) as usize];
-            let lanes = mine.iter().filter(|&&i| tri(i).is_some()).count() as u32;
+            let mut tris = [(0, BlockTriangle::from_corners([Vec3::ZERO; 3])); MAX_LEAF];
+            let mut lanes = 0;
+            for (i, t) in mine.iter().filter_map(|&i| Some((i, tri(i)?))) {
+                tris[lanes] = (i, t);
+                lanes += 1;
+            }
+            // The store holds fewer triangles than there are items (`build` refuses
+            // 2^31 or more), so its offsets fit.
             let block = if lanes == 0 {
-                NO_BLOCK
+                0
             } else {
-                blocks.push(TriBlock::new(
-                    mine.iter().filter_map(|&i| Some((i, tri(i)?))),
-                ));
-                blocks.len() as u32 - 1
+                block_count += 1;
+                blocks.push(&tris[..lanes]) as u32
             };
             let first = items.len() as u32;
             items.extend(mine.iter().filter(|&&i| tri(i).is_none()));
@@ -155,16 +167,17 @@ impl WideBvh {
                 first,
                 count: items.len() as u32 - first,
                 block,
-                lanes,
+                lanes: lanes as u32,
             });
         }
         let small =
-            (bounds.len() <= SMALL && blocks.is_empty()).then(|| Box::new(Bvh2::build(bounds)));
+            (bounds.len() <= SMALL && block_count == 0).then(|| Box::new(Bvh2::build(bounds)));
         Self {
             nodes: c.nodes,
             leaves,
             items,
             blocks,
+            block_count,
             #[cfg(target_arch = "x86_64")]
             avx2: lanes::Avx2::detect(),
             small,
@@ -175,7 +188,7 @@ impl WideBvh {
         self.nodes.len() * std::mem::size_of::<Node8>()
             + self.leaves.len() * std::mem::size_of::<Leaf>()
             + self.items.len() * 4
-            + self.blocks.len() * std::mem::size_of::<TriBlock>()
+            + self.blocks.memory_bytes()
             + self.small.as_ref().map_or(0, |b| b.memory_bytes())
     }
 
@@ -185,7 +198,7 @@ impl WideBvh {
 
     /// Triangle blocks (leaves with at least one plain triangle).
     pub fn block_count(&self) -> usize {
-        self.blocks.len()
+        self.block_count
     }
 
     /// Closest hit, as [`super::Accel::closest`].
@@ -249,9 +262,9 @@ impl WideBvh {
             &mut stats.nodes,
             |leaf, t_max| {
                 let leaf = leaves[leaf as usize];
-                if leaf.block != NO_BLOCK {
+                if leaf.lanes != 0 {
                     stats.primitive_tests += leaf.lanes as u64;
-                    let b = &blocks[leaf.block as usize];
+                    let b = blocks.block(leaf.block as usize, leaf.lanes as usize);
                     let h = block_hits(l, b, &r, *t_max);
                     let mut mask = h.mask;
                     while mask != 0 {
@@ -260,7 +273,7 @@ impl WideBvh {
                         if h.t[i] < *t_max {
                             *t_max = h.t[i];
                             triangle = Some(TriangleHit {
-                                item: b.ids[i],
+                                item: b.id(i),
                                 u: h.u[i],
                                 v: h.v[i],
                             });
@@ -332,9 +345,10 @@ impl WideBvh {
         let (items, leaves, blocks) = (&self.items, &self.leaves, &self.blocks);
         any_core(l, &self.nodes, &r, t_max, &mut stats.nodes, |leaf| {
             let leaf = leaves[leaf as usize];
-            if leaf.block != NO_BLOCK {
+            if leaf.lanes != 0 {
                 stats.primitive_tests += leaf.lanes as u64;
-                if block_hits(l, &blocks[leaf.block as usize], &r, t_max).mask != 0 {
+                let b = blocks.block(leaf.block as usize, leaf.lanes as usize);
+                if block_hits(l, b, &r, t_max).mask != 0 {
                     return true;
                 }
             }

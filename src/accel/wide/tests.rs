@@ -1,6 +1,6 @@
 //! The wide BVH against brute force, and its AVX2 lanes against the portable ones.
 
-use super::block::{TriBlock, block_hits};
+use super::block::{Block, BlockStore, block_hits};
 use super::*;
 use crate::geometry::{Mesh, intersect_triangle};
 use crate::math::Rng;
@@ -101,7 +101,7 @@ fn triangle_bvh_finds_the_scalar_hits_bit_for_bit() {
     for (seed, n) in [(1u64, 1usize), (2, 7), (3, 9), (4, 300), (5, 3000)] {
         let tris = soup(seed, n);
         let mesh = soup_mesh(&tris);
-        let bvh = TriangleBvh::build(&tris);
+        let bvh = TriangleBvh::build(&tris).unwrap();
         let rays = rays(seed + 100, 2000);
         let mut hits = vec![Hit::MISS; rays.len()];
         let mut any = vec![false; rays.len()];
@@ -163,14 +163,25 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
     }
     let mesh = soup_mesh(&tris);
     let mut checked = [0usize; 2];
-    for (c, chunk) in tris.chunks(8).enumerate() {
-        let first = c as u32 * 8;
-        let block = TriBlock::new(
-            chunk
-                .iter()
-                .enumerate()
-                .map(|(i, &t)| (first + i as u32, BlockTriangle::from_corners(t))),
-        );
+    // Blocks of every size from 1 to 8, packed one after another as the trees store them
+    // (so a block's masked rows sit between other blocks' words and ids).
+    let mut sizes = Vec::new();
+    let mut store = BlockStore::default();
+    let mut at = 0;
+    while at < tris.len() {
+        let n = (sizes.len() % 8 + 1).min(tris.len() - at);
+        let tris: Vec<_> = (at..at + n)
+            .map(|i| (i as u32, BlockTriangle::from_corners(tris[i])))
+            .collect();
+        assert_eq!(store.push(&tris), at);
+        sizes.push((at, n));
+        at += n;
+    }
+    assert!(sizes.iter().filter(|s| s.1 == 1).count() > 5);
+    for &(at, n) in &sizes {
+        let chunk = &tris[at..at + n];
+        let first = at as u32;
+        let block = store.block(at, n);
         for k in 0..200 {
             let target = chunk[k % chunk.len()];
             let w = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
@@ -192,6 +203,7 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
             let ray = Ray::new(origin, dir);
             let t_max = if k % 3 == 0 { 1.0 } else { f32::INFINITY };
             let check = |h: super::block::BlockHits, lanes: usize| {
+                assert!(h.mask < 1 << chunk.len(), "no lane past the block");
                 for lane in 0..8 {
                     let want = (lane < chunk.len())
                         .then(|| intersect_triangle(&mesh, first + lane as u32, &ray, t_max))
@@ -206,13 +218,13 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
                 }
             };
             let r = RayLanes::new(Portable, origin, dir, 0.0);
-            let h = block_hits(Portable, &block, &r, t_max);
+            let h = block_hits(Portable, block, &r, t_max);
             checked[0] += h.mask.count_ones() as usize;
             check(h, 0);
             #[cfg(target_arch = "x86_64")]
             if let Some(l) = lanes::Avx2::detect() {
                 // SAFETY: `detect` found AVX2 and FMA.
-                let h = unsafe { block_avx2(l, &block, origin, dir, t_max) };
+                let h = unsafe { block_avx2(l, block, origin, dir, t_max) };
                 checked[1] += h.mask.count_ones() as usize;
                 check(h, 1);
             }
@@ -225,7 +237,7 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
 #[target_feature(enable = "avx2,fma")]
 fn block_avx2(
     l: lanes::Avx2,
-    b: &TriBlock,
+    b: Block<'_>,
     origin: Vec3,
     dir: Vec3,
     t_max: f32,
@@ -351,7 +363,7 @@ fn block_leaves_are_full_and_callback_leaves_small() {
 
 #[test]
 fn empty_and_non_finite_inputs_are_harmless() {
-    let bvh = TriangleBvh::build(&[]);
+    let bvh = TriangleBvh::build(&[]).unwrap();
     let r = TriangleRay {
         origin: Vec3::ZERO,
         dir: Vec3::X,
@@ -369,7 +381,7 @@ fn empty_and_non_finite_inputs_are_harmless() {
             Vec3::new(1.0, 0.0, 1.0),
         ],
     ];
-    let bvh = TriangleBvh::build(&nan);
+    let bvh = TriangleBvh::build(&nan).unwrap();
     bvh.closest_batch(&[r], &mut h, TraceOptions::default());
     assert_eq!(h[0].prim, 1);
     assert!((h[0].t - 1.0).abs() < 1e-6);
@@ -385,7 +397,7 @@ fn hand_placed_triangle_is_hit_at_the_right_t() {
     // The triangle x + y + z = 1 in the positive octant; the ray along the diagonal
     // reaches it at t = 1/√3 · … = √3 / 3.
     let tri = [[Vec3::X, Vec3::Y, Vec3::Z]];
-    let bvh = TriangleBvh::build(&tri);
+    let bvh = TriangleBvh::build(&tri).unwrap();
     let r = TriangleRay {
         origin: Vec3::ZERO,
         dir: Vec3::ONE.normalize(),
@@ -454,7 +466,7 @@ fn camera_rays(origin: Vec3, side: usize) -> Vec<TriangleRay> {
 #[test]
 fn packets_find_the_single_ray_hits_with_less_node_work() {
     let tris = soup(21, 4000);
-    let bvh = TriangleBvh::build(&tris);
+    let bvh = TriangleBvh::build(&tris).unwrap();
     let rays = camera_rays(Vec3::new(0.5, 0.8, 3.0), 64);
     let o: Vec<Vec3> = rays[..16].iter().map(|r| r.origin).collect();
     let d: Vec<Vec3> = rays[..16].iter().map(|r| r.dir).collect();
@@ -489,7 +501,7 @@ fn packets_find_the_single_ray_hits_with_less_node_work() {
 #[test]
 fn interleaved_and_single_ray_batches_agree() {
     let tris = soup(31, 5000);
-    let bvh = TriangleBvh::build(&tris);
+    let bvh = TriangleBvh::build(&tris).unwrap();
     let random = rays(131, 3000);
     let camera = camera_rays(Vec3::new(0.5, 0.8, 3.0), 48);
     assert!(!bvh.coherent(&random[..1024]));
@@ -522,4 +534,73 @@ fn interleaved_and_single_ray_batches_agree() {
         found += (one.prim != u32::MAX) as usize;
     }
     assert!(found > all.len() / 5 && found < all.len(), "{found} hits");
+}
+
+/// Every leaf's reference names its packed block (first triangle, count), the blocks
+/// tile the store, and the store is 40 bytes a triangle: the memory is the nodes' and
+/// 40 bytes a triangle, whatever the leaves' fill.
+#[test]
+fn triangle_bvh_leaves_are_packed_blocks_named_in_their_references() {
+    let tris = soup(17, 3000);
+    let bvh = TriangleBvh::build(&tris).unwrap();
+    let mut cover = vec![0u32; tris.len()];
+    let mut leaves = 0;
+    for n in &bvh.nodes {
+        for &c in &n.child {
+            if c == EMPTY_SLOT || c & LEAF_BIT == 0 {
+                continue;
+            }
+            leaves += 1;
+            let (first, count) = super::triangles::leaf_block(c & !LEAF_BIT);
+            assert!((1..=MAX_LEAF).contains(&count), "{count}");
+            for k in first..first + count {
+                cover[k] += 1;
+            }
+        }
+    }
+    assert_eq!(leaves, bvh.leaf_count());
+    assert!(cover.iter().all(|&c| c == 1), "the blocks tile the store");
+    assert_eq!(bvh.leaf_triangles(), tris.len());
+    // Mean fill well below eight: fixed 320-byte blocks would cost 320 / fill a triangle.
+    let fill = tris.len() as f64 / leaves as f64;
+    assert!(fill > 3.0 && fill < 7.5, "{fill}");
+    assert_eq!(bvh.block_bytes(), 40 * tris.len());
+    assert_eq!(bvh.memory_bytes(), 224 * bvh.node_count() + 40 * tris.len());
+    // Packets add the leaf boxes: 24 bytes a leaf, a bit and half a word per 64
+    // triangles for finding them.
+    let rays = camera_rays(Vec3::new(0.5, 0.8, 3.0), 16);
+    let mut hits = vec![Hit::MISS; rays.len()];
+    let packets = TraceOptions {
+        packets: true,
+        ..TraceOptions::default()
+    };
+    bvh.closest_batch(&rays, &mut hits, packets);
+    let words = tris.len().div_ceil(64);
+    assert_eq!(
+        bvh.memory_bytes(),
+        224 * bvh.node_count() + 40 * tris.len() + 24 * leaves + 12 * words
+    );
+}
+
+#[test]
+fn leaf_references_round_trip_and_never_read_as_the_empty_slot() {
+    use super::triangles::{leaf_block, leaf_ref};
+    for (first, n) in [
+        (0u32, 1u32),
+        (5, 8),
+        (123_456, 3),
+        (MAX_TRIANGLES as u32 - 1, 1),
+    ] {
+        let r = leaf_ref(first, n);
+        assert_ne!(r & LEAF_BIT, 0);
+        assert_ne!(r, EMPTY_SLOT);
+        assert_eq!(leaf_block(r & !LEAF_BIT), (first as usize, n as usize));
+    }
+    // The largest block a tree of MAX_TRIANGLES can hold ends at its last triangle.
+    let last = MAX_TRIANGLES as u32 - 8;
+    assert_ne!(leaf_ref(last, 8), EMPTY_SLOT);
+    assert_eq!(
+        TooManyTriangles(MAX_TRIANGLES + 1).to_string(),
+        "268435455 triangles: the triangle BVH holds at most 268435454 (2^28 - 2; a leaf names its first triangle in 28 bits)"
+    );
 }

@@ -328,12 +328,12 @@ pub(super) fn any_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
 
 /// Asks for the cache lines of `x` (a hint: it never faults and changes no value).
 #[inline(always)]
-pub(super) fn prefetch_lines<X>(x: &X) {
+pub(super) fn prefetch_lines<X: ?Sized>(x: &X) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
         let p = (x as *const X).cast::<i8>();
-        let size = std::mem::size_of::<X>();
+        let size = std::mem::size_of_val(x);
         if size == 0 {
             return;
         }

@@ -1,9 +1,16 @@
 //! [`TriangleBvh`]: the wide BVH over a triangle soup with the triangles in the leaves.
-//! Each leaf is one [`TriBlock`] of up to eight triangles tested eight at a time by the
-//! kernel of `block.rs`, the one the scene's `bvh` accelerator uses for its triangle
-//! leaves (so hits are those of the scalar triangle test, bit for bit).
+//! Each leaf is one packed block of one to eight triangles (40 bytes a triangle, see
+//! `block.rs`) tested eight lanes at a time by the kernel the scene's `bvh` accelerator
+//! uses for its triangle leaves (so hits are those of the scalar triangle test, bit for
+//! bit).
+//!
+//! A leaf's child reference in its node is the block itself, so reaching a leaf loads no
+//! table: `LEAF_BIT | (n − 1) << 28 | first`, where the block holds `n` triangles starting
+//! at triangle `first` of the block store (its words at `10 · first`). `first` has 28
+//! bits, hence [`MAX_TRIANGLES`]; the empty slot `u32::MAX` would read as `n = 8` at
+//! `first = 2^28 − 1`, which no block reaches below that count.
 
-use super::block::{BlockTriangle, TriBlock, block_hits};
+use super::block::{Block, BlockStore, BlockTriangle, WORDS, block_hits, pack};
 use super::lanes::{Lanes, Portable};
 use super::packet::{PACKET, packet_bounds, ray_enters};
 use super::traverse::{
@@ -71,14 +78,46 @@ pub struct TraceOptions {
     pub single: bool,
 }
 
+/// Bits of a leaf reference (below the count's three) for its block's first triangle.
+const FIRST_BITS: u32 = 28;
+const FIRST_MASK: u32 = (1 << FIRST_BITS) - 1;
+
+/// The most triangles a [`TriangleBvh`] holds: its leaf references give a block's first
+/// triangle 28 bits (see the module docs).
+pub const MAX_TRIANGLES: usize = (1 << FIRST_BITS) - 2;
+
+/// [`TriangleBvh::build`] was given more than [`MAX_TRIANGLES`] triangles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{0} triangles: the triangle BVH holds at most {MAX_TRIANGLES} (2^28 - 2; a leaf names its first triangle in 28 bits)"
+)]
+pub struct TooManyTriangles(pub usize);
+
+/// The reference to the leaf block of `n` (1 to 8) triangles starting at `first`.
+pub(super) fn leaf_ref(first: u32, n: u32) -> u32 {
+    debug_assert!(first <= FIRST_MASK && (1..=8).contains(&n));
+    LEAF_BIT | (n - 1) << FIRST_BITS | first
+}
+
+/// The block's first triangle and its count, from a leaf reference without its
+/// `LEAF_BIT` (as the traversal hands it to the leaf test).
+#[inline(always)]
+pub(super) fn leaf_block(leaf: u32) -> (usize, usize) {
+    (
+        (leaf & FIRST_MASK) as usize,
+        (leaf >> FIRST_BITS) as usize + 1,
+    )
+}
+
 /// A wide BVH over triangles, with their data in its leaves.
 #[derive(Clone, Debug)]
 pub struct TriangleBvh {
-    nodes: Vec<Node8>,
-    blocks: Vec<TriBlock>,
-    /// Each leaf's padded box (`min x, max x, min y, …`), for the packets' per-ray test;
-    /// made on first use from the nodes.
-    leaf_bounds: OnceLock<Vec<[f32; 6]>>,
+    pub(super) nodes: Vec<Node8>,
+    blocks: BlockStore,
+    leaves: usize,
+    /// Each leaf's padded box, for the packets' per-ray test; made on first use from the
+    /// nodes.
+    leaf_bounds: OnceLock<LeafBounds>,
     triangles: usize,
     /// Origins closer than this count as one for a packet (1e-3 of the scene's size).
     origin_tolerance: f32,
@@ -89,8 +128,12 @@ pub struct TriangleBvh {
 
 impl TriangleBvh {
     /// Builds over `triangles` (corners); triangle `i` is reported as index `i`.
-    /// Triangles with a non-finite corner are left out (they are never hit).
-    pub fn build(triangles: &[[Vec3; 3]]) -> Self {
+    /// Triangles with a non-finite corner are left out (they are never hit). More than
+    /// [`MAX_TRIANGLES`] are refused.
+    pub fn build(triangles: &[[Vec3; 3]]) -> Result<Self, TooManyTriangles> {
+        if triangles.len() > MAX_TRIANGLES {
+            return Err(TooManyTriangles(triangles.len()));
+        }
         let bounds: Vec<Aabb> = if triangles.len() > 65536 {
             triangles
                 .par_iter()
@@ -99,26 +142,44 @@ impl TriangleBvh {
         } else {
             triangles.iter().map(|t| Aabb::from_points(*t)).collect()
         };
-        let c = build::build(&bounds, |_| true);
-        let blocks: Vec<TriBlock> = c
-            .leaves
-            .par_iter()
-            .map(|&(first, count)| {
-                debug_assert!(count as usize <= MAX_LEAF);
-                TriBlock::new(
-                    c.items[first as usize..(first + count) as usize]
-                        .iter()
-                        .map(|&id| (id, BlockTriangle::from_corners(triangles[id as usize]))),
-                )
-            })
-            .collect();
+        let mut c = build::build(&bounds, |_| true);
+        // The leaves cover `c.items` in order without overlap, so leaf `(first, count)`
+        // takes the store's triangles `first .. first + count`: the blocks lie in the
+        // binary tree's order, neighbours in space next to each other.
+        for n in &mut c.nodes {
+            for r in &mut n.child {
+                if *r != EMPTY_SLOT && *r & LEAF_BIT != 0 {
+                    let (first, count) = c.leaves[(*r & !LEAF_BIT) as usize];
+                    *r = leaf_ref(first, count);
+                }
+            }
+        }
+        let mut blocks = BlockStore::zeroed(c.items.len());
+        let mut leaves = std::mem::take(&mut c.leaves);
+        leaves.sort_unstable_by_key(|&(first, _)| first);
+        let mut rest = blocks.words_mut();
+        let mut parts = Vec::with_capacity(leaves.len());
+        for &(first, count) in &leaves {
+            let (part, tail) = std::mem::take(&mut rest).split_at_mut(WORDS * count as usize);
+            parts.push((part, first as usize, count as usize));
+            rest = tail;
+        }
+        parts.into_par_iter().for_each(|(out, first, count)| {
+            debug_assert!((1..=MAX_LEAF).contains(&count));
+            let mut tris = [(0, BlockTriangle::from_corners([Vec3::ZERO; 3])); MAX_LEAF];
+            for (t, &id) in tris.iter_mut().zip(&c.items[first..first + count]) {
+                *t = (id, BlockTriangle::from_corners(triangles[id as usize]));
+            }
+            pack(out, &tris[..count]);
+        });
         let all = bounds
             .iter()
             .filter(|b| b.is_finite())
             .fold(Aabb::EMPTY, |a, b| a.union(*b));
-        Self {
+        Ok(Self {
             nodes: c.nodes,
             blocks,
+            leaves: leaves.len(),
             leaf_bounds: OnceLock::new(),
             triangles: triangles.len(),
             origin_tolerance: if all.is_empty() {
@@ -128,32 +189,29 @@ impl TriangleBvh {
             },
             #[cfg(target_arch = "x86_64")]
             avx2: super::lanes::Avx2::detect(),
-        }
+        })
     }
 
     /// Bytes held: nodes and triangle blocks, and the leaf boxes once packets made them.
     pub fn memory_bytes(&self) -> usize {
         self.nodes.len() * std::mem::size_of::<Node8>()
-            + self.blocks.len() * std::mem::size_of::<TriBlock>()
-            + self.leaf_bounds.get().map_or(0, |b| b.len() * 24)
+            + self.blocks.memory_bytes()
+            + self.leaf_bounds.get().map_or(0, LeafBounds::memory_bytes)
     }
 
-    /// Each leaf's padded box, for the packets' per-ray test: read off the nodes (a
-    /// child slot holds exactly its leaf's padded box) when packets first need them, so
-    /// single-ray tracing does not hold them.
-    fn leaf_bounds(&self) -> &[[f32; 6]] {
-        self.leaf_bounds.get_or_init(|| {
-            let mut out = vec![[0.0; 6]; self.blocks.len()];
-            for n in &self.nodes {
-                for (slot, &c) in n.child.iter().enumerate() {
-                    if c != EMPTY_SLOT && c & LEAF_BIT != 0 {
-                        out[(c & !LEAF_BIT) as usize] =
-                            std::array::from_fn(|row| n.bounds[row][slot]);
-                    }
-                }
-            }
-            out
-        })
+    /// The leaf boxes for the packets: read off the nodes (a child slot holds exactly its
+    /// leaf's padded box) when packets first need them, so single-ray tracing does not
+    /// hold them.
+    fn leaf_bounds(&self) -> &LeafBounds {
+        self.leaf_bounds
+            .get_or_init(|| LeafBounds::new(&self.nodes, self.blocks.triangles()))
+    }
+
+    /// The block a leaf reference (without its `LEAF_BIT`) names.
+    #[inline(always)]
+    fn block(&self, leaf: u32) -> Block<'_> {
+        let (first, n) = leaf_block(leaf);
+        self.blocks.block(first, n)
     }
 
     pub fn node_count(&self) -> usize {
@@ -161,7 +219,17 @@ impl TriangleBvh {
     }
 
     pub fn leaf_count(&self) -> usize {
-        self.blocks.len()
+        self.leaves
+    }
+
+    /// Triangles in the leaves' blocks: those with finite corners.
+    pub fn leaf_triangles(&self) -> usize {
+        self.blocks.triangles()
+    }
+
+    /// Bytes of the leaves' packed blocks (40 a triangle).
+    pub fn block_bytes(&self) -> usize {
+        self.blocks.memory_bytes()
     }
 
     pub fn triangle_count(&self) -> usize {
@@ -359,7 +427,6 @@ impl TriangleBvh {
     /// [`Self::closest_one`].
     #[inline(always)]
     fn closest_stream<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [Hit]) {
-        let blocks = &self.blocks;
         out.fill(Hit::MISS);
         let mut next = 0;
         // The walks stay in place (each holds its stack) and restart for each new ray.
@@ -381,7 +448,7 @@ impl TriangleBvh {
                     &s.ray,
                     &mut visited,
                     |leaf, t_max| {
-                        let b = &blocks[leaf as usize];
+                        let b = self.block(leaf);
                         let h = block_hits(l, b, &s.ray, *t_max);
                         let mut mask = h.mask;
                         while mask != 0 {
@@ -391,12 +458,12 @@ impl TriangleBvh {
                                 *t_max = h.t[i];
                                 *hit = Hit {
                                     t: h.t[i],
-                                    prim: b.ids[i],
+                                    prim: b.id(i),
                                 };
                             }
                         }
                     },
-                    |leaf| prefetch_lines(&blocks[leaf as usize]),
+                    |leaf| prefetch_lines(self.block(leaf).words()),
                 );
                 if !more {
                     out[s.index] = s.state;
@@ -410,7 +477,6 @@ impl TriangleBvh {
     /// Any-hit answers of `rays`, [`STREAM`] at a time in turn, as [`Self::closest_stream`].
     #[inline(always)]
     fn any_stream<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [bool]) {
-        let blocks = &self.blocks;
         out.fill(false);
         let mut next = 0;
         let mut stacks: [AnyStack; STREAM] = [new_stack(); STREAM];
@@ -430,8 +496,8 @@ impl TriangleBvh {
                     &self.nodes,
                     &s.ray,
                     &mut visited,
-                    |leaf| block_hits(l, &blocks[leaf as usize], &s.ray, t_max).mask != 0,
-                    |leaf| prefetch_lines(&blocks[leaf as usize]),
+                    |leaf| block_hits(l, self.block(leaf), &s.ray, t_max).mask != 0,
+                    |leaf| prefetch_lines(self.block(leaf).words()),
                 );
                 if step != AnyStep::More {
                     out[s.index] = step == AnyStep::Blocked;
@@ -457,7 +523,7 @@ impl TriangleBvh {
         while *next < rays.len() {
             let (k, ray) = (*next, &rays[*next]);
             *next += 1;
-            if !self.blocks.is_empty()
+            if self.leaves != 0
                 && ray.t_min.partial_cmp(&ray.t_max) == Some(std::cmp::Ordering::Less)
             {
                 restart(ray.t_max);
@@ -495,7 +561,6 @@ impl TriangleBvh {
             out[k] = Hit::MISS;
         }
         let mut packet_max = t_max[..n].iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
-        let blocks = &self.blocks;
         let bounds = self.leaf_bounds();
         let tests = &mut stats.primitive_tests;
         closest_core(
@@ -505,7 +570,7 @@ impl TriangleBvh {
             &mut packet_max,
             &mut stats.nodes,
             |leaf, pm| {
-                let (b, lb) = (&blocks[leaf as usize], &bounds[leaf as usize]);
+                let (b, lb) = (self.block(leaf), bounds.of(leaf));
                 let mut m = f32::NEG_INFINITY;
                 for k in 0..n {
                     let ray = &rays[k];
@@ -521,7 +586,7 @@ impl TriangleBvh {
                                 t_max[k] = t[i];
                                 out[k] = Hit {
                                     t: t[i],
-                                    prim: b.ids[i],
+                                    prim: b.id(i),
                                 };
                             }
                         }
@@ -554,11 +619,10 @@ impl TriangleBvh {
         }
         let packet_max = rays.iter().fold(f32::NEG_INFINITY, |a, r| a.max(r.t_max));
         let mut left = n;
-        let blocks = &self.blocks;
         let bounds = self.leaf_bounds();
         let tests = &mut stats.primitive_tests;
         any_core(l, &self.nodes, &p, packet_max, &mut stats.nodes, |leaf| {
-            let (b, lb) = (&blocks[leaf as usize], &bounds[leaf as usize]);
+            let (b, lb) = (self.block(leaf), bounds.of(leaf));
             for k in 0..n {
                 let ray = &rays[k];
                 if !out[k] && ray_enters(lb, ray.origin, inv[k], ray.t_min, ray.t_max) {
@@ -582,7 +646,7 @@ impl TriangleBvh {
         l: L,
         rays: &[TriangleRay],
     ) -> Option<super::packet::PacketLanes<L>> {
-        if rays.len() < 4 || self.blocks.is_empty() {
+        if rays.len() < 4 || self.leaves == 0 {
             return None;
         }
         let mut origins = [Vec3::ZERO; PACKET];
@@ -608,14 +672,11 @@ impl TriangleBvh {
         stats: &mut TraversalStats,
     ) -> Hit {
         let mut best = Hit::MISS;
-        if self.blocks.is_empty()
-            || ray.t_min.partial_cmp(&ray.t_max) != Some(std::cmp::Ordering::Less)
-        {
+        if self.leaves == 0 || ray.t_min.partial_cmp(&ray.t_max) != Some(std::cmp::Ordering::Less) {
             return best;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
         let mut t_max = ray.t_max;
-        let blocks = &self.blocks;
         let tests = &mut stats.primitive_tests;
         closest_core(
             l,
@@ -625,7 +686,7 @@ impl TriangleBvh {
             &mut stats.nodes,
             |leaf, t_max| {
                 *tests += 1;
-                let b = &blocks[leaf as usize];
+                let b = self.block(leaf);
                 let h = block_hits(l, b, &r, *t_max);
                 let (mut mask, t) = (h.mask, h.t);
                 while mask != 0 {
@@ -635,7 +696,7 @@ impl TriangleBvh {
                         *t_max = t[i];
                         best = Hit {
                             t: t[i],
-                            prim: b.ids[i],
+                            prim: b.id(i),
                         };
                     }
                 }
@@ -646,17 +707,72 @@ impl TriangleBvh {
 
     #[inline(always)]
     fn any_one<L: Lanes>(&self, l: L, ray: &TriangleRay, stats: &mut TraversalStats) -> bool {
-        if self.blocks.is_empty()
-            || ray.t_min.partial_cmp(&ray.t_max) != Some(std::cmp::Ordering::Less)
-        {
+        if self.leaves == 0 || ray.t_min.partial_cmp(&ray.t_max) != Some(std::cmp::Ordering::Less) {
             return false;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
-        let blocks = &self.blocks;
         let tests = &mut stats.primitive_tests;
         any_core(l, &self.nodes, &r, ray.t_max, &mut stats.nodes, |leaf| {
             *tests += 1;
-            block_hits(l, &blocks[leaf as usize], &r, ray.t_max).mask != 0
+            block_hits(l, self.block(leaf), &r, ray.t_max).mask != 0
         })
+    }
+}
+
+/// The packets' leaf boxes, found from a leaf reference: leaves are named by their block's
+/// first triangle, so a bit per triangle marks where blocks start and the box is the
+/// rank of that bit (a count per 64 triangles and one popcount). About 24.2 bytes a leaf
+/// (4.1 a triangle on the bunnies), held only once packets are used.
+#[derive(Clone, Debug)]
+struct LeafBounds {
+    /// Bit `f % 64` of word `f / 64` is set when a block starts at triangle `f`.
+    starts: Vec<u64>,
+    /// Blocks starting before triangle `64 · k`.
+    before: Vec<u32>,
+    /// The padded boxes (`min x, max x, min y, …`) in the order of the blocks' first
+    /// triangles.
+    boxes: Vec<[f32; 6]>,
+}
+
+impl LeafBounds {
+    fn new(nodes: &[Node8], triangles: usize) -> Self {
+        let mut found = Vec::new();
+        for n in nodes {
+            for (slot, &c) in n.child.iter().enumerate() {
+                if c != EMPTY_SLOT && c & LEAF_BIT != 0 {
+                    let b: [f32; 6] = std::array::from_fn(|row| n.bounds[row][slot]);
+                    found.push((leaf_block(c & !LEAF_BIT).0, b));
+                }
+            }
+        }
+        found.sort_unstable_by_key(|&(first, _)| first);
+        let mut starts = vec![0u64; triangles.div_ceil(64)];
+        for &(first, _) in &found {
+            starts[first / 64] |= 1 << (first % 64);
+        }
+        let mut before = Vec::with_capacity(starts.len());
+        let mut count = 0;
+        for w in &starts {
+            before.push(count);
+            count += w.count_ones();
+        }
+        Self {
+            starts,
+            before,
+            boxes: found.into_iter().map(|(_, b)| b).collect(),
+        }
+    }
+
+    /// The box of the leaf `leaf` (a reference without its `LEAF_BIT`).
+    #[inline(always)]
+    fn of(&self, leaf: u32) -> &[f32; 6] {
+        let first = leaf_block(leaf).0;
+        let (w, bit) = (first / 64, first % 64);
+        let below = self.starts[w] & ((1u64 << bit) - 1);
+        &self.boxes[self.before[w] as usize + below.count_ones() as usize]
+    }
+
+    fn memory_bytes(&self) -> usize {
+        self.starts.len() * 8 + self.before.len() * 4 + self.boxes.len() * 24
     }
 }

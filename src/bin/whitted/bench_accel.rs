@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
-use whitted::accel::wide::{Hit, TraceOptions, TriangleRay};
+use whitted::accel::wide::{Hit, TooManyTriangles, TraceOptions, TriangleRay};
 use whitted::accel::{AccelKind, TraversalStats, TriangleBvh};
 use whitted::camera::CameraDesc;
 use whitted::geometry::{Mesh, Sphere};
@@ -134,7 +134,13 @@ fn scene_table(name: &str, mut desc: SceneDesc, args: &TableArgs) -> Result<(), 
         );
     }
     if let Some(tris) = triangles_only(&base) {
-        let r = triangle_kernel(&base, &tris, side);
+        let r = match triangle_kernel(&base, &tris, side) {
+            Ok(r) => r,
+            Err(e) => {
+                println!("(no triangle kernel row: {e})");
+                return Ok(());
+            }
+        };
         println!(
             "| bvh triangle kernel (bench rays) | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} |",
             r.build_ms,
@@ -144,7 +150,9 @@ fn scene_table(name: &str, mut desc: SceneDesc, args: &TableArgs) -> Result<(), 
             r.per_ray.nodes as f64 / r.rays.max(1) as f64,
             r.per_ray.primitive_tests as f64 / r.rays.max(1) as f64,
         );
-        println!("(kernel row: tests/ray counts blocks of 8 triangles, one ray at a time)");
+        println!(
+            "(kernel row: tests/ray counts leaf blocks of up to 8 triangles, one ray at a time)"
+        );
     }
     Ok(())
 }
@@ -244,9 +252,9 @@ fn triangles_only(scene: &Scene) -> Option<Vec<[Vec3; 3]>> {
         .collect()
 }
 
-fn triangle_kernel(scene: &Scene, tris: &[[Vec3; 3]], side: u32) -> Row {
+fn triangle_kernel(scene: &Scene, tris: &[[Vec3; 3]], side: u32) -> Result<Row, TooManyTriangles> {
     let start = Instant::now();
-    let bvh = TriangleBvh::build(tris);
+    let bvh = TriangleBvh::build(tris)?;
     let build_ms = start.elapsed().as_secs_f64() * 1e3;
     let rays: Vec<TriangleRay> = (0..side * side)
         .map(|k| {
@@ -295,14 +303,14 @@ fn triangle_kernel(scene: &Scene, tris: &[[Vec3; 3]], side: u32) -> Row {
     let (_, a) = bvh.count_work(&shadows, TraceOptions::default());
     let mut per_ray = c;
     per_ray += a;
-    Row {
+    Ok(Row {
         build_ms,
         memory: bvh.memory_bytes(),
         primary: rays.len() as f64 / primary_s.max(1e-9) / 1e6,
         shadow: shadows.len() as f64 / shadow_s.max(1e-9) / 1e6,
         per_ray,
         rays: (rays.len() + shadows.len()) as u64,
-    }
+    })
 }
 
 fn growth_table(args: &TableArgs) {

@@ -11,7 +11,7 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use whitted::accel::TriangleBvh;
-use whitted::accel::wide::{Hit, TraceOptions, TriangleRay};
+use whitted::accel::wide::{Hit, MAX_TRIANGLES, TooManyTriangles, TraceOptions, TriangleRay};
 use whitted::io::mesh::{MeshFormat, obj, ply};
 use whitted::math::Vec3;
 
@@ -47,6 +47,13 @@ pub struct RaysArgs {
 
 pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     let triangles = read_triangles(&args.mesh).map_err(input_error)?;
+    if triangles.len() > MAX_TRIANGLES {
+        return Err(input_error(anyhow!(
+            "{}: {}",
+            args.mesh.display(),
+            TooManyTriangles(triangles.len())
+        )));
+    }
     let rays = read_rays(&args.rays).map_err(input_error)?;
     let threads = args
         .threads
@@ -58,11 +65,16 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
         .context("cannot start the worker threads")?;
 
     // One untimed build, then the median of three (as the comparator times Embree's).
-    let mut bvh = pool.install(|| TriangleBvh::build(&triangles));
+    // The count was checked above, so the builds cannot refuse.
+    let build = || {
+        pool.install(|| TriangleBvh::build(&triangles))
+            .map_err(input_error)
+    };
+    let mut bvh = build()?;
     let mut builds = Vec::new();
     for _ in 0..3 {
         let start = Instant::now();
-        bvh = pool.install(|| TriangleBvh::build(&triangles));
+        bvh = build()?;
         builds.push(start.elapsed());
     }
     println!(
@@ -73,11 +85,14 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
         rays.len()
     );
     let bytes = bvh.memory_bytes();
+    let leaves = bvh.leaf_count().max(1) as f64;
     println!(
-        "bvh build {threads} threads: {:.1} ms (median of 3); {} nodes of 224 B, {} leaves of 320 B: {:.1} MB, {:.1} B/triangle; lanes {}",
+        "bvh build {threads} threads: {:.1} ms (median of 3); {} nodes of 224 B, {} leaves of {:.2} triangles ({:.0} B packed): {:.1} MB, {:.1} B/triangle; lanes {}",
         median(&mut builds).as_secs_f64() * 1e3,
         bvh.node_count(),
         bvh.leaf_count(),
+        bvh.leaf_triangles() as f64 / leaves,
+        bvh.block_bytes() as f64 / leaves,
         bytes as f64 / 1e6,
         bytes as f64 / triangles.len().max(1) as f64,
         if args.portable {
@@ -99,7 +114,7 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     let (c, a) = pool.install(|| bvh.count_work(&sample, opts));
     let per = |n: u64| n as f64 / sample.len().max(1) as f64;
     println!(
-        "per ray ({} sampled): closest-hit {:.2} nodes, {:.2} leaf blocks of 8; any-hit {:.2} nodes, {:.2} leaf blocks",
+        "per ray ({} sampled): closest-hit {:.2} nodes, {:.2} leaf blocks; any-hit {:.2} nodes, {:.2} leaf blocks",
         sample.len(),
         per(c.nodes),
         per(c.primitive_tests),
