@@ -192,10 +192,12 @@ pub(super) fn block_hits<L: Lanes>(l: L, b: Block<'_>, r: &RayLanes<L>, t_max: f
     mask &= !(l.lt(v, zero) | l.lt(one, l.add(u, v)));
     let t = l.mul(dot(e2, q), inv);
     mask &= l.lt(l.splat(r.t_min), t) & l.lt(t, l.splat(t_max));
+    // Lanes past the block's triangles are never hit: their zero edges give `det = 0`
+    // (or NaN for an infinite direction, and then a NaN `u`), so no caller reads an id
+    // past the block.
+    debug_assert!(mask & 0xff < 1 << b.n);
     BlockHits {
-        // Lanes past the block's triangles are never hit (zero edges); the mask says so
-        // explicitly, so that no caller reads an id past the block.
-        mask: mask & ((1 << b.n) - 1),
+        mask: mask & 0xff,
         t: l.store(t),
         u: l.store(u),
         v: l.store(v),
