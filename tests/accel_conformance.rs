@@ -387,7 +387,7 @@ fn bumpy_torus(r: &mut Random, n: u32) -> whitted::geometry::Mesh {
 /// accelerator must give `none`'s surface exactly (the same primitive, and then the same
 /// `t`, point, normals and uv to the bit; or, where two triangles are hit at exactly the
 /// same `t`, that `t`), and the same any-hit answer. The wide BVH tests plain triangles
-/// in blocks of eight, so this checks that its kernel is the scalar test.
+/// in packed blocks of up to eight, so this checks that its kernel is the scalar test.
 #[test]
 fn mesh_scenes_give_the_same_surfaces_with_every_accelerator() {
     use std::sync::Arc;

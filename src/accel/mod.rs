@@ -90,8 +90,8 @@ pub enum AccelKind {
     Bvh2,
     /// The default: the SAH tree collapsed into eight-wide nodes tested with SIMD (AVX2
     /// when the CPU has it, found at run time), nearest child first, and an early-exit
-    /// any-hit query; plain triangles are stored in its leaves as blocks of eight tested
-    /// together. `bvh8` is accepted as another name for it.
+    /// any-hit query; plain triangles are stored in its leaves as packed blocks of up to
+    /// eight tested together. `bvh8` is accepted as another name for it.
     #[default]
     Bvh,
 }

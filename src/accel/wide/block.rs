@@ -1,6 +1,7 @@
 //! A leaf's triangles as one packed block of up to eight lanes, and the one kernel that
-//! tests a ray against all of them: used by the scene's `bvh` accelerator ([`super::WideBvh`]) for its
-//! triangle leaves and by the triangle-only [`super::TriangleBvh`].
+//! tests a ray against all of them: used by the scene's `bvh` accelerator
+//! ([`super::WideBvh`]) for its triangle leaves and by the triangle-only
+//! [`super::TriangleBvh`].
 //!
 //! The kernel is Möller–Trumbore with exactly the float operations of the scalar test
 //! ([`crate::geometry::intersect_triangle`], which `Triangle` and `MeshTriangle` use): the

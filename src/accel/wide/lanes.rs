@@ -1,5 +1,6 @@
 //! Eight `f32` lanes, the vocabulary of the wide BVH's kernels: one node test covers the
-//! eight children of a node, one triangle test covers a leaf's block of eight triangles.
+//! eight children of a node, one triangle test covers a leaf's block of up to eight
+//! triangles.
 //!
 //! [`Portable`] is plain arrays (LLVM turns them into whatever SIMD the target has, SSE2
 //! on any x86-64, NEON on aarch64); [`Avx2`] is `__m256`, and exists only as a token that
