@@ -553,8 +553,8 @@ fn triangle_bvh_leaves_are_packed_blocks_named_in_their_references() {
             leaves += 1;
             let (first, count) = super::triangles::leaf_block(c & !LEAF_BIT);
             assert!((1..=MAX_LEAF).contains(&count), "{count}");
-            for k in first..first + count {
-                cover[k] += 1;
+            for c in &mut cover[first..first + count] {
+                *c += 1;
             }
         }
     }
