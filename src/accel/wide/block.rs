@@ -36,52 +36,66 @@ impl BlockTriangle {
 
 /// Words (`u32`) a triangle takes in a packed block: its nine floats and its id.
 pub(super) const WORDS: usize = 10;
+/// Zero words after the last block, so that every row's eight-word window lies in the
+/// store (a row of the last block may start two words before its end): the portable
+/// lanes read a whole window and zero the words past the row as integers.
+const PAD: usize = 8;
 
 /// The packed blocks of all leaves, one flat array of words. A block of `n` triangles
 /// (1 to 8) starting at triangle `first` takes the words `10·first .. 10·(first + n)`:
 /// nine rows of `n` floats (`v0 x, y, z`, `e1 x, y, z`, `e2 x, y, z`, as bits) and then
 /// the `n` ids (what the owner reports: an item or an input index), 40 bytes a triangle
-/// whatever the leaf's fill. The kernel reads a row with a masked load, so the lanes past
-/// `n` are zero (zero edges: `det = 0`, never hit) and no id or next block's word is
-/// ever fed to a float operation.
-#[derive(Clone, Debug, Default)]
+/// whatever the leaf's fill. The kernel reads a row with a masked load
+/// ([`Lanes::load_prefix`]), so the lanes past `n` are zero (zero edges: `det = 0`,
+/// never hit) and no id or next block's word is ever fed to a float operation. Eight
+/// zero words follow the last block, so that every row's eight-word window lies in the
+/// store.
+#[derive(Clone, Debug)]
 pub(super) struct BlockStore {
     words: Vec<u32>,
+}
+
+impl Default for BlockStore {
+    fn default() -> Self {
+        Self::zeroed(0)
+    }
 }
 
 impl BlockStore {
     /// Room for `triangles` triangles, all zero until written by [`pack`].
     pub fn zeroed(triangles: usize) -> Self {
         Self {
-            words: vec![0; WORDS * triangles],
+            words: vec![0; WORDS * triangles + PAD],
         }
     }
 
     /// Appends a block of `tris` (1 to 8, in lane order) and returns its first triangle.
     pub fn push(&mut self, tris: &[(u32, BlockTriangle)]) -> usize {
-        let first = self.words.len() / WORDS;
+        let first = self.triangles();
         self.words.resize(self.words.len() + WORDS * tris.len(), 0);
         pack(&mut self.words[WORDS * first..], tris);
         first
     }
 
-    /// The words, for filling blocks in place (see [`pack`]).
+    /// The blocks' words (without the padding), for filling blocks in place (see
+    /// [`pack`]).
     pub fn words_mut(&mut self) -> &mut [u32] {
-        &mut self.words
+        let end = self.words.len() - PAD;
+        &mut self.words[..end]
     }
 
     /// The block of `n` triangles starting at triangle `first`.
     #[inline(always)]
     pub fn block(&self, first: usize, n: usize) -> Block<'_> {
         Block {
-            words: &self.words[WORDS * first..WORDS * (first + n)],
+            words: &self.words[WORDS * first..WORDS * (first + n) + PAD],
             n,
         }
     }
 
     /// Triangles held.
     pub fn triangles(&self) -> usize {
-        self.words.len() / WORDS
+        (self.words.len() - PAD) / WORDS
     }
 
     pub fn memory_bytes(&self) -> usize {
@@ -104,7 +118,8 @@ pub(super) fn pack(out: &mut [u32], tris: &[(u32, BlockTriangle)]) {
     }
 }
 
-/// One packed block: `n` triangles' rows and ids (see [`BlockStore`]).
+/// One packed block: `n` triangles' rows and ids (see [`BlockStore`]), and the next
+/// eight words of the store.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Block<'a> {
     words: &'a [u32],
@@ -115,13 +130,13 @@ impl Block<'_> {
     /// Row `k` (0-2: `v0`, 3-5: `e1`, 6-8: `e2`), zero past the block's triangles.
     #[inline(always)]
     fn row<L: Lanes>(&self, l: L, k: usize) -> L::F {
-        l.load_prefix(&self.words[k * self.n..(k + 1) * self.n])
+        l.load_prefix(&self.words[k * self.n..], self.n)
     }
 
-    /// The block's words (for prefetching them).
+    /// The block's own words (for prefetching them).
     #[inline(always)]
     pub fn words(&self) -> &[u32] {
-        self.words
+        &self.words[..WORDS * self.n]
     }
 
     /// The id of the triangle in lane `lane`.

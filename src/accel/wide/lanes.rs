@@ -16,10 +16,11 @@ pub trait Lanes: Copy {
     type F: Copy;
     fn splat(self, x: f32) -> Self::F;
     fn load(self, p: &[f32; 8]) -> Self::F;
-    /// The first `w.len()` lanes (at most eight are read) are the floats whose bits are
-    /// `w`, the others `0.0`: a masked load, so the words past `w`, which may be ids or
-    /// the next block, never reach a float operation.
-    fn load_prefix(self, w: &[u32]) -> Self::F;
+    /// Lanes `i < n` are the floats whose bits are `w[i]`, the others `0.0` (`n` is
+    /// clamped to `w.len()` and 8): a masked load, so the words of `w` past `n`, which may
+    /// be ids or the next block's (as floats: denormals or NaNs), never reach a float
+    /// operation.
+    fn load_prefix(self, w: &[u32], n: usize) -> Self::F;
     fn store(self, a: Self::F) -> [f32; 8];
     fn add(self, a: Self::F, b: Self::F) -> Self::F;
     fn sub(self, a: Self::F, b: Self::F) -> Self::F;
@@ -64,12 +65,14 @@ impl Lanes for Portable {
         *p
     }
     #[inline(always)]
-    fn load_prefix(self, w: &[u32]) -> [f32; 8] {
-        let mut out = [0.0f32; 8];
-        for (o, &w) in out.iter_mut().zip(w) {
-            *o = f32::from_bits(w);
+    fn load_prefix(self, w: &[u32], n: usize) -> [f32; 8] {
+        let n = n.min(w.len());
+        match w.first_chunk::<8>() {
+            // The words past `n` are zeroed as integers (a select LLVM vectorises),
+            // before they are floats.
+            Some(w) => std::array::from_fn(|i| f32::from_bits(if i < n { w[i] } else { 0 })),
+            None => std::array::from_fn(|i| if i < n { f32::from_bits(w[i]) } else { 0.0 }),
         }
-        out
     }
     #[inline(always)]
     fn store(self, a: [f32; 8]) -> [f32; 8] {
@@ -162,12 +165,12 @@ mod avx2 {
             unsafe { _mm256_loadu_ps(p.as_ptr()) }
         }
         #[inline(always)]
-        fn load_prefix(self, w: &[u32]) -> __m256 {
-            let n = w.len().min(8) as i32;
-            // SAFETY: see the impl: lane `i` is enabled (its mask's sign bit set) exactly
-            // when `i < n`, and then `w[i]` exists; disabled lanes read nothing (no
-            // fault even past the allocation) and are zero. `u32` and `f32` have the
-            // same size and alignment.
+        fn load_prefix(self, w: &[u32], n: usize) -> __m256 {
+            let n = n.min(w.len()).min(8) as i32;
+            // SAFETY: see the impl: lane `i` is read (its mask's sign bit set) only when
+            // `i < n`, and then `w[i]` exists; disabled lanes read nothing (no fault even
+            // past the allocation) and are zero. `u32` and `f32` have the same size and
+            // alignment.
             unsafe {
                 let mask = _mm256_cmpgt_epi32(
                     _mm256_set1_epi32(n),
@@ -268,20 +271,15 @@ mod tests {
             .map(|x| x.to_bits())
             .chain([f32::NAN.to_bits(), 1, 2, 3, 4, 5, 6, 7])
             .collect();
-        for n in 0..=8 {
-            let got = l.store(l.load_prefix(&words[..n]));
-            let want: [f32; 8] = std::array::from_fn(|i| if i < n { a[i] } else { 0.0 });
-            assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "n = {n}");
-            // A row that starts inside the words, as the packed blocks' rows do.
-            let got = l.store(l.load_prefix(&words[8..8 + n]));
-            let want: [u32; 8] = std::array::from_fn(|i| if i < n { words[8 + i] } else { 0 });
-            assert_eq!(got.map(f32::to_bits), want, "n = {n}");
+        for start in 0..=words.len() {
+            let w = &words[start..];
+            for n in 0..=9 {
+                let got = l.store(l.load_prefix(w, n));
+                let want: [u32; 8] =
+                    std::array::from_fn(|i| if i < n.min(w.len()) { w[i] } else { 0 });
+                assert_eq!(got.map(f32::to_bits), want, "start {start}, n = {n}");
+            }
         }
-        // More than eight words: the first eight.
-        assert_eq!(
-            l.store(l.load_prefix(&words)).map(f32::to_bits),
-            a.map(f32::to_bits)
-        );
     }
 
     #[test]

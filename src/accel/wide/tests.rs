@@ -564,8 +564,12 @@ fn triangle_bvh_leaves_are_packed_blocks_named_in_their_references() {
     // Mean fill well below eight: fixed 320-byte blocks would cost 320 / fill a triangle.
     let fill = tris.len() as f64 / leaves as f64;
     assert!(fill > 3.0 && fill < 7.5, "{fill}");
-    assert_eq!(bvh.block_bytes(), 40 * tris.len());
-    assert_eq!(bvh.memory_bytes(), 224 * bvh.node_count() + 40 * tris.len());
+    // And 32 bytes of padding after the last block.
+    assert_eq!(bvh.block_bytes(), 40 * tris.len() + 32);
+    assert_eq!(
+        bvh.memory_bytes(),
+        224 * bvh.node_count() + 40 * tris.len() + 32
+    );
     // Packets add the leaf boxes: 24 bytes a leaf, a bit and half a word per 64
     // triangles for finding them.
     let rays = camera_rays(Vec3::new(0.5, 0.8, 3.0), 16);
@@ -578,7 +582,7 @@ fn triangle_bvh_leaves_are_packed_blocks_named_in_their_references() {
     let words = tris.len().div_ceil(64);
     assert_eq!(
         bvh.memory_bytes(),
-        224 * bvh.node_count() + 40 * tris.len() + 24 * leaves + 12 * words
+        224 * bvh.node_count() + 40 * tris.len() + 32 + 24 * leaves + 12 * words
     );
 }
 

@@ -227,7 +227,7 @@ impl TriangleBvh {
         self.blocks.triangles()
     }
 
-    /// Bytes of the leaves' packed blocks (40 a triangle).
+    /// Bytes of the leaves' packed blocks (40 a triangle, and 32 of padding).
     pub fn block_bytes(&self) -> usize {
         self.blocks.memory_bytes()
     }
