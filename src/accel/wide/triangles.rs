@@ -38,8 +38,11 @@ const COHERENT_COS2: f32 = 0.999;
 /// Pairs of consecutive rays [`TriangleBvh::coherent`] looks at.
 const COHERENCE_SAMPLES: usize = 64;
 
-/// Rays a thread's batch query walks in turn (see [`TriangleBvh::closest_batch`]).
-pub const STREAM: usize = 8;
+/// Rays a thread's batch query walks in turn (see [`TriangleBvh::closest_batch`]). On
+/// bunny_sub4 (940k triangles, a 60 MB tree), one thread, closest hits in Mrays/s for 8,
+/// 16, 24 and 32 rays: incoherent 3.05, 5.16, 5.14, 4.78; shadow 1.80, 1.86, 2.03, 2.01.
+/// On bunny_sub2 (4 MB) it hardly matters: 6.0-6.1 incoherent.
+pub const STREAM: usize = 16;
 
 /// A ray as `whitted bench rays` reads it: hits count for `t_min < t < t_max`.
 #[derive(Clone, Copy, Debug, PartialEq)]

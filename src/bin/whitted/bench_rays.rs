@@ -40,7 +40,7 @@ pub struct RaysArgs {
     #[arg(long)]
     pub packets: bool,
     /// Trace every ray on its own, one after another. By default a thread interleaves
-    /// incoherent rays, eight at a time, so that their cache misses overlap.
+    /// incoherent rays, sixteen at a time, so that their cache misses overlap.
     #[arg(long)]
     pub single: bool,
 }
