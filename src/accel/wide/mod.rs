@@ -28,7 +28,9 @@ mod traverse;
 mod triangles;
 
 pub use block::BlockTriangle;
-pub use triangles::{Hit, MAX_TRIANGLES, TooManyTriangles, TraceOptions, TriangleBvh, TriangleRay};
+pub use triangles::{
+    Hit, MAX_TRIANGLES, TooManyTriangles, TraceOptions, Tracing, TriangleBvh, TriangleRay,
+};
 
 use super::{Bvh2, Closest, TraversalStats, TriangleHit};
 use crate::math::{Aabb, Ray, Vec3};

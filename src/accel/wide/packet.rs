@@ -4,8 +4,9 @@
 //! whole packet with interval arithmetic over the rays' origins and reciprocal
 //! directions (Wald, Boulos, Shirley, "Ray Tracing Deformable Scenes Using Dynamic
 //! Bounding Volume Hierarchies", 2007): the bound is conservative, so every node any ray
-//! of the packet enters is visited. At a leaf each ray tests the leaf's box and then its
-//! block of triangles on its own, so the hits are those of single rays.
+//! of the packet enters is visited. At a leaf the packet's rays test the leaf's box eight
+//! at a time ([`PacketRays`]), and those that enter it test its block of triangles on
+//! their own, so the hits are those of single rays.
 //! Incoherent packets are traced ray by ray.
 
 use super::lanes::Lanes;
@@ -39,7 +40,12 @@ pub(super) fn packet_bounds<L: Lanes>(
     t_min: f32,
     origin_tolerance: f32,
 ) -> Option<PacketLanes<L>> {
-    let sign = |d: Vec3| (d.x < 0.0) as u8 | ((d.y < 0.0) as u8) << 1 | ((d.z < 0.0) as u8) << 2;
+    // The sign bit, as the reciprocal's sign (`safe_recip` keeps the sign of a −0).
+    let sign = |d: Vec3| {
+        d.x.is_sign_negative() as u8
+            | (d.y.is_sign_negative() as u8) << 1
+            | (d.z.is_sign_negative() as u8) << 2
+    };
     let s0 = sign(dirs[0]);
     let (mut o_lo, mut o_hi) = (origins[0], origins[0]);
     let (mut d_lo, mut d_hi) = (dirs[0], dirs[0]);
@@ -81,20 +87,7 @@ impl<L: Lanes> NodeTest<L> for PacketLanes<L> {
     /// the largest of the packet's rays), with a lower bound of their entry distances.
     #[inline(always)]
     fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
-        // The slab distance (p − o)·inv over o ∈ [o_lo, o_hi], inv ∈ [i_lo, i_hi]: its
-        // range is spanned by the four corner products (rounding is monotone, so the
-        // rounded corners bound every ray's rounded value).
-        let range = |axis: usize, row: usize| {
-            let p = l.load(&n.bounds[2 * axis + row]);
-            let a = l.sub(p, self.o_hi[axis]);
-            let b = l.sub(p, self.o_lo[axis]);
-            let (c, d) = (self.i_lo[axis], self.i_hi[axis]);
-            let (ac, ad, bc, bd) = (l.mul(a, c), l.mul(a, d), l.mul(b, c), l.mul(b, d));
-            (
-                l.min(l.min(ac, ad), l.min(bc, bd)),
-                l.max(l.max(ac, ad), l.max(bc, bd)),
-            )
-        };
+        let range = |axis: usize, row: usize| self.range(l, n, axis, row);
         let [nx, ny, nz] = self.near;
         let t0 = l.max(
             l.max(range(0, nx).0, range(1, ny).0),
@@ -115,8 +108,9 @@ impl<L: Lanes> NodeTest<L> for PacketLanes<L> {
 }
 
 /// One ray's slab test against a leaf's box (`[min x, max x, min y, …]`), the scalar
-/// form of the node test: whether the ray enters it within `[t_min, t_max]`.
-#[inline(always)]
+/// form of the node test: whether the ray enters it within `[t_min, t_max]`. The
+/// reference that [`PacketRays::enter`] is tested against.
+#[cfg(test)]
 pub(super) fn ray_enters(b: &[f32; 6], o: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> bool {
     let mut t0 = t_min;
     let mut t1 = t_max;
@@ -129,4 +123,92 @@ pub(super) fn ray_enters(b: &[f32; 6], o: Vec3, inv: Vec3, t_min: f32, t_max: f3
         t1 = if far < t1 { far } else { t1 };
     }
     t0 <= t1
+}
+
+impl<L: Lanes> PacketLanes<L> {
+    /// The range of the slab distance `(p − o)·inv` to the children's planes `p` of row
+    /// `row` on `axis`, over `o ∈ [o_lo, o_hi]` and `inv ∈ [i_lo, i_hi]`: it is spanned by
+    /// the four corner products (rounding is monotone, so the rounded corners bound
+    /// every ray's rounded value). A function, not a closure in `hit`: LLVM left the
+    /// closure out of line, and the intrinsics in it became calls.
+    #[inline(always)]
+    fn range(&self, l: L, n: &Node8, axis: usize, row: usize) -> (L::F, L::F) {
+        let p = l.load(&n.bounds[2 * axis + row]);
+        let a = l.sub(p, self.o_hi[axis]);
+        let b = l.sub(p, self.o_lo[axis]);
+        let (c, d) = (self.i_lo[axis], self.i_hi[axis]);
+        let (ac, ad, bc, bd) = (l.mul(a, c), l.mul(a, d), l.mul(b, c), l.mul(b, d));
+        (
+            l.min(l.min(ac, ad), l.min(bc, bd)),
+            l.max(l.max(ac, ad), l.max(bc, bd)),
+        )
+    }
+
+    /// Per axis, which row of a box is the near plane for every ray of the packet.
+    #[inline(always)]
+    pub fn near(&self) -> [usize; 3] {
+        self.near
+    }
+}
+
+/// A packet's rays in lanes, two rows of eight, to test a leaf's box against eight
+/// rays at once ([`PacketRays::enter`]). Lanes past the packet's rays never enter.
+pub(super) struct PacketRays<L: Lanes> {
+    o: [[L::F; 3]; 2],
+    inv: [[L::F; 3]; 2],
+    t_min: [L::F; 2],
+    near: [usize; 3],
+}
+
+impl<L: Lanes> PacketRays<L> {
+    /// The rays `origins[k]`, `inv[k]` (reciprocal directions), `t_min[k]`, all with the
+    /// direction signs that `near` says (those of the packet).
+    #[inline(always)]
+    pub fn new(l: L, origins: &[Vec3], inv: &[Vec3], t_min: &[f32], near: [usize; 3]) -> Self {
+        let n = origins.len();
+        debug_assert!(n <= PACKET && inv.len() == n && t_min.len() == n);
+        let mut o = [[[0.0f32; 8]; 3]; 2];
+        let mut i = [[[0.0f32; 8]; 3]; 2];
+        let mut t = [[f32::INFINITY; 8]; 2];
+        for k in 0..n {
+            let (h, lane) = (k / 8, k % 8);
+            for a in 0..3 {
+                o[h][a][lane] = origins[k][a];
+                i[h][a][lane] = inv[k][a];
+            }
+            t[h][lane] = t_min[k];
+        }
+        // Plain loads, no `array::map`: LLVM leaves those closures out of line, and the
+        // intrinsics in them become calls.
+        let v = |r: &[[f32; 8]; 3]| [l.load(&r[0]), l.load(&r[1]), l.load(&r[2])];
+        Self {
+            o: [v(&o[0]), v(&o[1])],
+            inv: [v(&i[0]), v(&i[1])],
+            t_min: [l.load(&t[0]), l.load(&t[1])],
+            near,
+        }
+    }
+
+    /// Bit `k`: ray `k` may enter the box `b` (`[min x, max x, min y, …]`) within
+    /// `[t_min[k], t_max[k]]`. The same float operations as [`ray_enters`], lane by lane:
+    /// the same answers.
+    #[inline(always)]
+    pub fn enter(&self, l: L, b: &[f32; 6], t_max: &[f32; PACKET]) -> u32 {
+        let mut mask = 0;
+        for h in 0..2 {
+            let tm: &[f32; 8] = t_max[8 * h..8 * h + 8].try_into().expect("8 lanes");
+            let (mut t0, mut t1) = (self.t_min[h], l.load(tm));
+            for a in 0..3 {
+                let slab = |row: usize| {
+                    l.mul(l.sub(l.splat(b[2 * a + row]), self.o[h][a]), self.inv[h][a])
+                };
+                let (near, far) = (slab(self.near[a]), slab(1 - self.near[a]));
+                // `near > t0 ? near : t0` and `far < t1 ? far : t1`, as `ray_enters`.
+                t0 = l.max(near, t0);
+                t1 = l.min(l.mul(far, l.splat(ROBUST)), t1);
+            }
+            mask |= l.le(t0, t1) << (8 * h);
+        }
+        mask
+    }
 }

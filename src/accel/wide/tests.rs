@@ -7,8 +7,7 @@ use crate::math::Rng;
 
 const PORTABLE: TraceOptions = TraceOptions {
     portable: true,
-    packets: false,
-    single: false,
+    tracing: Tracing::Auto,
 };
 
 fn point(rng: &mut Rng, half: f32) -> Vec3 {
@@ -474,7 +473,7 @@ fn packets_find_the_single_ray_hits_with_less_node_work() {
     let mut packed = vec![Hit::MISS; rays.len()];
     let mut any = vec![false; rays.len()];
     let packets = TraceOptions {
-        packets: true,
+        tracing: Tracing::Packets,
         ..TraceOptions::default()
     };
     bvh.closest_batch(&rays, &mut packed, packets);
@@ -496,44 +495,110 @@ fn packets_find_the_single_ray_hits_with_less_node_work() {
     );
 }
 
-/// The batch queries interleave incoherent rays (a stream per thread) and trace coherent
-/// ones one by one; either way each ray gets what it gets alone.
+/// Every way of walking a batch (one by one, packets, a stream, and the automatic
+/// choice per chunk) gives each ray what it gets alone, on AVX2 and portable lanes.
 #[test]
-fn interleaved_and_single_ray_batches_agree() {
+fn every_tracing_gives_the_single_ray_hits() {
     let tris = soup(31, 5000);
     let bvh = TriangleBvh::build(&tris).unwrap();
     let random = rays(131, 3000);
     let camera = camera_rays(Vec3::new(0.5, 0.8, 3.0), 48);
     assert!(!bvh.coherent(&random[..1024]));
     assert!(bvh.coherent(&camera[..1024]));
-    let single = TraceOptions {
-        single: true,
-        ..TraceOptions::default()
-    };
-    // A batch mixing both kinds, and rays with an empty extent among them.
+    // A batch mixing both kinds, with rays of an empty extent among them, and camera
+    // rays with a zero (and a negative zero) direction component, which packets must
+    // treat by its sign bit as the single-ray test does.
     let mut all: Vec<TriangleRay> = random.iter().chain(&camera).copied().collect();
     for k in (0..all.len()).step_by(97) {
         all[k].t_max = all[k].t_min;
     }
-    let mut hits = vec![Hit::MISS; all.len()];
-    let mut alone = hits.clone();
-    let mut any = vec![false; all.len()];
-    let mut any_alone = any.clone();
-    bvh.closest_batch(&all, &mut hits, TraceOptions::default());
-    bvh.closest_batch(&all, &mut alone, single);
-    bvh.any_batch(&all, &mut any, TraceOptions::default());
-    bvh.any_batch(&all, &mut any_alone, single);
+    let zero: Vec<TriangleRay> = camera[1024..1280]
+        .iter()
+        .enumerate()
+        .map(|(k, r)| TriangleRay {
+            dir: Vec3::new(if k < 128 { -0.0 } else { 0.0 }, r.dir.y, r.dir.z),
+            ..*r
+        })
+        .collect();
+    all.extend(&zero);
     let mut unused = TraversalStats::default();
-    let mut found = 0;
-    for (k, r) in all.iter().enumerate() {
-        let one = bvh.closest_one(Portable, r, &mut unused);
-        assert_eq!(hits[k], one, "ray {k}");
-        assert_eq!(alone[k], one, "ray {k}");
-        assert_eq!(any[k], one.prim != u32::MAX, "ray {k}");
-        assert_eq!(any_alone[k], any[k], "ray {k}");
-        found += (one.prim != u32::MAX) as usize;
-    }
+    let want: Vec<Hit> = all
+        .iter()
+        .map(|r| bvh.closest_one(Portable, r, &mut unused))
+        .collect();
+    let found = want.iter().filter(|h| h.prim != u32::MAX).count();
     assert!(found > all.len() / 5 && found < all.len(), "{found} hits");
+    for tracing in [
+        Tracing::Auto,
+        Tracing::Single,
+        Tracing::Packets,
+        Tracing::Stream,
+    ] {
+        for portable in [false, true] {
+            let opts = TraceOptions { portable, tracing };
+            let mut hits = vec![Hit::MISS; all.len()];
+            let mut any = vec![false; all.len()];
+            bvh.closest_batch(&all, &mut hits, opts);
+            bvh.any_batch(&all, &mut any, opts);
+            for k in 0..all.len() {
+                assert_eq!(hits[k], want[k], "{opts:?} ray {k}");
+                assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
+            }
+        }
+    }
+}
+
+/// The packets' leaf-box test, eight rays at a time, answers as the scalar one does.
+#[test]
+fn packet_leaf_box_test_is_the_scalar_one() {
+    use super::packet::{PACKET, PacketRays, ray_enters};
+    let mut rng = Rng::new(77);
+    let mut entered = 0;
+    for _ in 0..2000 {
+        let lo = point(&mut rng, 1.0);
+        let hi = lo + point(&mut rng, 0.5).abs();
+        let b = [lo.x, hi.x, lo.y, hi.y, lo.z, hi.z];
+        // One sign per axis for the whole packet, some axes zero (of either sign).
+        let sign = point(&mut rng, 1.0);
+        let n = 1 + (rng.next_f32() * 15.99) as usize;
+        let mut o = vec![];
+        let mut inv = vec![];
+        let mut t_min = vec![];
+        let mut t_max = [f32::NEG_INFINITY; PACKET];
+        for t in t_max.iter_mut().take(n) {
+            // Aimed near the box (at a point of it, give or take), so that about half enter.
+            let u = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 1.4 - 0.2;
+            let target = lo + (hi - lo) * u;
+            let mut d = (point(&mut rng, 1.0).abs() + 0.05) * sign.signum();
+            let mut origin = target - d * (0.5 + rng.next_f32());
+            if rng.next_f32() < 0.2 {
+                d.y = 0.0f32.copysign(sign.y);
+                origin.y = target.y;
+            }
+            o.push(origin);
+            inv.push(safe_recip(d));
+            t_min.push(rng.next_f32() * 0.5);
+            *t = if rng.next_f32() < 0.5 {
+                f32::INFINITY
+            } else {
+                rng.next_f32() * 2.0
+            };
+        }
+        let near = [sign.x, sign.y, sign.z].map(|c| c.is_sign_negative() as usize);
+        let want: u32 = (0..n)
+            .map(|k| (ray_enters(&b, o[k], inv[k], t_min[k], t_max[k]) as u32) << k)
+            .sum();
+        entered += want.count_ones();
+        let p = PacketRays::new(Portable, &o, &inv, &t_min, near);
+        assert_eq!(p.enter(Portable, &b, &t_max), want);
+        #[cfg(target_arch = "x86_64")]
+        if let Some(l) = super::lanes::Avx2::detect() {
+            let p = PacketRays::new(l, &o, &inv, &t_min, near);
+            assert_eq!(p.enter(l, &b, &t_max), want);
+        }
+    }
+    // Of about 17,000 rays, some enter and some do not.
+    assert!(entered > 3000 && entered < 14000, "{entered}");
 }
 
 /// Every leaf's reference names its packed block (first triangle, count), the blocks
@@ -575,7 +640,7 @@ fn triangle_bvh_leaves_are_packed_blocks_named_in_their_references() {
     let rays = camera_rays(Vec3::new(0.5, 0.8, 3.0), 16);
     let mut hits = vec![Hit::MISS; rays.len()];
     let packets = TraceOptions {
-        packets: true,
+        tracing: Tracing::Packets,
         ..TraceOptions::default()
     };
     bvh.closest_batch(&rays, &mut hits, packets);

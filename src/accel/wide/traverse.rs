@@ -15,6 +15,7 @@ pub(super) const ROBUST: f32 =
 /// A ray prepared for node tests: origin and reciprocal direction in all lanes, and for
 /// each axis which box row is the near plane (by the direction's sign), so the test needs
 /// no min/max per slab.
+#[derive(Clone, Copy)]
 pub(super) struct RayLanes<L: Lanes> {
     pub o: [L::F; 3],
     pub d: [L::F; 3],

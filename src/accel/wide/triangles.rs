@@ -12,7 +12,7 @@
 
 use super::block::{Block, BlockStore, BlockTriangle, WORDS, block_hits, pack};
 use super::lanes::{Lanes, Portable};
-use super::packet::{PACKET, packet_bounds, ray_enters};
+use super::packet::{PACKET, PacketRays, packet_bounds};
 use super::traverse::{
     AnyStack, AnyStep, AnyWalk, ClosestWalk, RayLanes, Stack, any_core, closest_core, new_stack,
     prefetch_lines,
@@ -37,6 +37,36 @@ struct Live<L: Lanes, S> {
 const COHERENT_COS2: f32 = 0.999;
 /// Pairs of consecutive rays [`TriangleBvh::coherent`] looks at.
 const COHERENCE_SAMPLES: usize = 64;
+
+/// A packet's rays in lanes for the leaf-box test, and each ray prepared for the block
+/// kernel (once per packet, not at every leaf).
+#[inline(always)]
+fn packet_rays<L: Lanes>(
+    l: L,
+    rays: &[TriangleRay],
+    near: [usize; 3],
+) -> (PacketRays<L>, [RayLanes<L>; PACKET]) {
+    let n = rays.len();
+    let mut o = [Vec3::ZERO; PACKET];
+    let mut inv = [Vec3::ZERO; PACKET];
+    let mut t_min = [0.0f32; PACKET];
+    for (k, r) in rays.iter().enumerate() {
+        o[k] = r.origin;
+        inv[k] = safe_recip(r.dir);
+        t_min[k] = r.t_min;
+    }
+    // A loop, not `array::from_fn`: LLVM left that closure out of line, with calls for
+    // the intrinsics in it. Lanes past `n` copy ray 0 and are never used.
+    let first = RayLanes::new(l, rays[0].origin, rays[0].dir, rays[0].t_min);
+    let mut single = [first; PACKET];
+    for (s, r) in single.iter_mut().zip(rays).skip(1) {
+        *s = RayLanes::new(l, r.origin, r.dir, r.t_min);
+    }
+    (
+        PacketRays::new(l, &o[..n], &inv[..n], &t_min[..n], near),
+        single,
+    )
+}
 
 /// Rays a thread's batch query walks in turn (see [`TriangleBvh::closest_batch`]). On
 /// bunny_sub4 (940k triangles, a 60 MB tree), one thread, closest hits in Mrays/s for 8,
@@ -73,12 +103,7 @@ impl Hit {
 pub struct TraceOptions {
     /// The portable lanes even where AVX2 is available.
     pub portable: bool,
-    /// Runs of [`PACKET`] coherent rays as packets (see `packet.rs`); others one by one.
-    pub packets: bool,
-    /// Every ray walked on its own, one after another, never interleaved with others
-    /// (for comparison: the default interleaves incoherent rays, see
-    /// [`TriangleBvh::closest_batch`]).
-    pub single: bool,
+    pub tracing: Tracing,
 }
 
 /// Bits of a leaf reference (below the count's three) for its block's first triangle.
@@ -111,6 +136,27 @@ pub(super) fn leaf_block(leaf: u32) -> (usize, usize) {
         (leaf >> FIRST_BITS) as usize + 1,
     )
 }
+
+/// How a batch's rays are walked through the tree (the hits are the same every way).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Tracing {
+    /// Per chunk of [`CHUNK`] rays: [`Tracing::Packets`] when the chunk is coherent (most
+    /// neighbours start together and go almost the same way, as camera rays do), else
+    /// [`Tracing::Stream`].
+    #[default]
+    Auto,
+    /// Every ray on its own, one after another.
+    Single,
+    /// Runs of [`PACKET`] rays as packets (`packet.rs`) where they are coherent, the
+    /// others one by one.
+    Packets,
+    /// [`STREAM`] rays at a time in turn, each asking for its next node before the next
+    /// ray's step, so that their cache misses overlap.
+    Stream,
+}
+
+/// Rays a batch query hands a thread at a time.
+pub const CHUNK: usize = 1024;
 
 /// A wide BVH over triangles, with their data in its leaves.
 #[derive(Clone, Debug)]
@@ -248,16 +294,12 @@ impl TriangleBvh {
         "portable"
     }
 
-    /// Closest hits of `rays` into `out` (same length), in parallel over rayon's pool.
-    ///
-    /// Each thread takes chunks of 1024 rays. A chunk of coherent rays (neighbours that
-    /// start together and go almost the same way, see [`Self::coherent`]) is traced ray
-    /// after ray: each finds its nodes in the cache. Other chunks are traced [`STREAM`]
-    /// rays at a time in turn, each asking for its next node before the next ray's step,
-    /// so that their cache misses overlap. The hits are the same either way.
+    /// Closest hits of `rays` into `out` (same length), in parallel over rayon's pool,
+    /// each thread taking [`CHUNK`] rays at a time and walking them as `opts.tracing` says.
+    /// By default ([`Tracing::Auto`]) a chunk of coherent rays goes in packets and
+    /// another as a stream of rays in turn; the hits are the same either way.
     pub fn closest_batch(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one hit per ray");
-        const CHUNK: usize = 1024;
         rays.par_chunks(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
             .for_each(|(r, o)| self.closest_chunk(r, o, opts));
@@ -266,7 +308,6 @@ impl TriangleBvh {
     /// Any-hit answers of `rays` into `out`, in parallel.
     pub fn any_batch(&self, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
-        const CHUNK: usize = 1024;
         rays.par_chunks(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
             .for_each(|(r, o)| self.any_chunk(r, o, opts));
@@ -333,20 +374,33 @@ impl TriangleBvh {
         let (mut c, mut a) = (TraversalStats::default(), TraversalStats::default());
         let mut hits = [Hit::MISS; PACKET];
         let mut any = [false; PACKET];
-        for rays in rays.chunks(PACKET) {
-            let n = rays.len();
-            if !(opts.packets && self.closest_packet(Portable, rays, &mut hits[..n], &mut c)) {
-                for ray in rays {
-                    self.closest_one(Portable, ray, &mut c);
+        for rays in rays.chunks(CHUNK) {
+            // A stream does each ray's own walk: the work of single rays.
+            let packets = self.tracing(rays, opts.tracing) == Tracing::Packets;
+            for rays in rays.chunks(PACKET) {
+                let n = rays.len();
+                if !(packets && self.closest_packet(Portable, rays, &mut hits[..n], &mut c)) {
+                    for ray in rays {
+                        self.closest_one(Portable, ray, &mut c);
+                    }
                 }
-            }
-            if !(opts.packets && self.any_packet(Portable, rays, &mut any[..n], &mut a)) {
-                for ray in rays {
-                    self.any_one(Portable, ray, &mut a);
+                if !(packets && self.any_packet(Portable, rays, &mut any[..n], &mut a)) {
+                    for ray in rays {
+                        self.any_one(Portable, ray, &mut a);
+                    }
                 }
             }
         }
         (c, a)
+    }
+
+    /// How a chunk of rays is walked: `tracing`, with [`Tracing::Auto`] decided.
+    fn tracing(&self, rays: &[TriangleRay], tracing: Tracing) -> Tracing {
+        match tracing {
+            Tracing::Auto if self.coherent(rays) => Tracing::Packets,
+            Tracing::Auto => Tracing::Stream,
+            t => t,
+        }
     }
 
     #[inline(always)]
@@ -357,17 +411,21 @@ impl TriangleBvh {
         out: &mut [Hit],
         opts: TraceOptions,
     ) {
-        let TraceOptions {
-            packets, single, ..
-        } = opts;
-        if !packets && !single && !self.coherent(rays) {
-            return self.closest_stream(l, rays, out);
-        }
         let mut unused = TraversalStats::default();
-        for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
-            if !(packets && self.closest_packet(l, rays, out, &mut unused)) {
-                for (ray, hit) in rays.iter().zip(out.iter_mut()) {
-                    *hit = self.closest_one(l, ray, &mut unused);
+        match self.tracing(rays, opts.tracing) {
+            Tracing::Stream => self.closest_stream(l, rays, out),
+            Tracing::Packets => {
+                for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
+                    if !self.closest_packet(l, rays, out, &mut unused) {
+                        for (ray, o) in rays.iter().zip(out.iter_mut()) {
+                            *o = self.closest_one(l, ray, &mut unused);
+                        }
+                    }
+                }
+            }
+            Tracing::Single | Tracing::Auto => {
+                for (ray, o) in rays.iter().zip(out.iter_mut()) {
+                    *o = self.closest_one(l, ray, &mut unused);
                 }
             }
         }
@@ -381,15 +439,19 @@ impl TriangleBvh {
         out: &mut [bool],
         opts: TraceOptions,
     ) {
-        let TraceOptions {
-            packets, single, ..
-        } = opts;
-        if !packets && !single && !self.coherent(rays) {
-            return self.any_stream(l, rays, out);
-        }
         let mut unused = TraversalStats::default();
-        for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
-            if !(packets && self.any_packet(l, rays, out, &mut unused)) {
+        match self.tracing(rays, opts.tracing) {
+            Tracing::Stream => self.any_stream(l, rays, out),
+            Tracing::Packets => {
+                for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
+                    if !self.any_packet(l, rays, out, &mut unused) {
+                        for (ray, o) in rays.iter().zip(out.iter_mut()) {
+                            *o = self.any_one(l, ray, &mut unused);
+                        }
+                    }
+                }
+            }
+            Tracing::Single | Tracing::Auto => {
                 for (ray, o) in rays.iter().zip(out.iter_mut()) {
                     *o = self.any_one(l, ray, &mut unused);
                 }
@@ -554,12 +616,10 @@ impl TriangleBvh {
             return false;
         };
         let n = rays.len();
-        let mut o = [Vec3::ZERO; PACKET];
-        let mut inv = [Vec3::ZERO; PACKET];
-        let mut t_max = [0.0f32; PACKET];
+        let (pr, single) = packet_rays(l, rays, p.near());
+        // Lanes past the packet's rays have an empty extent.
+        let mut t_max = [f32::NEG_INFINITY; PACKET];
         for k in 0..n {
-            o[k] = rays[k].origin;
-            inv[k] = safe_recip(rays[k].dir);
             t_max[k] = rays[k].t_max;
             out[k] = Hit::MISS;
         }
@@ -574,13 +634,13 @@ impl TriangleBvh {
             &mut stats.nodes,
             |leaf, pm| {
                 let (b, lb) = (self.block(leaf), bounds.of(leaf));
-                let mut m = f32::NEG_INFINITY;
-                for k in 0..n {
-                    let ray = &rays[k];
-                    if ray_enters(lb, o[k], inv[k], ray.t_min, t_max[k]) {
+                let mut enter = pr.enter(l, lb, &t_max);
+                while enter != 0 {
+                    let k = enter.trailing_zeros() as usize;
+                    enter &= enter - 1;
+                    {
                         *tests += 1;
-                        let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
-                        let h = block_hits(l, b, &r, t_max[k]);
+                        let h = block_hits(l, b, &single[k], t_max[k]);
                         let (mut mask, t) = (h.mask, h.t);
                         while mask != 0 {
                             let i = mask.trailing_zeros() as usize;
@@ -594,9 +654,8 @@ impl TriangleBvh {
                             }
                         }
                     }
-                    m = m.max(t_max[k]);
                 }
-                *pm = m;
+                *pm = t_max.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
             },
         );
         true
@@ -615,9 +674,11 @@ impl TriangleBvh {
             return false;
         };
         let n = rays.len();
-        let mut inv = [Vec3::ZERO; PACKET];
+        let (pr, single) = packet_rays(l, rays, p.near());
+        // Lanes past the packet's rays, and rays found blocked, have an empty extent.
+        let mut t_max = [f32::NEG_INFINITY; PACKET];
         for k in 0..n {
-            inv[k] = safe_recip(rays[k].dir);
+            t_max[k] = rays[k].t_max;
             out[k] = false;
         }
         let packet_max = rays.iter().fold(f32::NEG_INFINITY, |a, r| a.max(r.t_max));
@@ -626,15 +687,15 @@ impl TriangleBvh {
         let tests = &mut stats.primitive_tests;
         any_core(l, &self.nodes, &p, packet_max, &mut stats.nodes, |leaf| {
             let (b, lb) = (self.block(leaf), bounds.of(leaf));
-            for k in 0..n {
-                let ray = &rays[k];
-                if !out[k] && ray_enters(lb, ray.origin, inv[k], ray.t_min, ray.t_max) {
-                    *tests += 1;
-                    let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
-                    if block_hits(l, b, &r, ray.t_max).mask != 0 {
-                        out[k] = true;
-                        left -= 1;
-                    }
+            let mut enter = pr.enter(l, lb, &t_max);
+            while enter != 0 {
+                let k = enter.trailing_zeros() as usize;
+                enter &= enter - 1;
+                *tests += 1;
+                if block_hits(l, b, &single[k], t_max[k]).mask != 0 {
+                    out[k] = true;
+                    t_max[k] = f32::NEG_INFINITY;
+                    left -= 1;
                 }
             }
             left == 0

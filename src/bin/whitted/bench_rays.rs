@@ -11,7 +11,9 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use whitted::accel::TriangleBvh;
-use whitted::accel::wide::{Hit, MAX_TRIANGLES, TooManyTriangles, TraceOptions, TriangleRay};
+use whitted::accel::wide::{
+    Hit, MAX_TRIANGLES, TooManyTriangles, TraceOptions, Tracing, TriangleRay,
+};
 use whitted::io::mesh::{MeshFormat, obj, ply};
 use whitted::math::Vec3;
 
@@ -35,14 +37,32 @@ pub struct RaysArgs {
     /// Use the portable lanes even where AVX2 is available.
     #[arg(long)]
     pub portable: bool,
-    /// Trace runs of 16 coherent rays as packets (interval-arithmetic node tests). Off by
-    /// default: slower than single rays on the comparator's camera rays (ARCHITECTURE.md).
-    #[arg(long)]
-    pub packets: bool,
-    /// Trace every ray on its own, one after another. By default a thread interleaves
-    /// incoherent rays, sixteen at a time, so that their cache misses overlap.
-    #[arg(long)]
-    pub single: bool,
+    /// How the rays are walked through the tree: `auto` sends each chunk of 1024 rays
+    /// as packets of 16 when its neighbouring rays are coherent (camera rays), else as a
+    /// stream of 16 rays in turn per thread (their cache misses overlap); `single`,
+    /// `packets` and `stream` force one way. The hits are the same every way.
+    #[arg(long, value_enum, default_value_t = TracingArg::Auto)]
+    pub tracing: TracingArg,
+}
+
+/// `--tracing` (see [`Tracing`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TracingArg {
+    Auto,
+    Single,
+    Packets,
+    Stream,
+}
+
+impl From<TracingArg> for Tracing {
+    fn from(t: TracingArg) -> Tracing {
+        match t {
+            TracingArg::Auto => Tracing::Auto,
+            TracingArg::Single => Tracing::Single,
+            TracingArg::Packets => Tracing::Packets,
+            TracingArg::Stream => Tracing::Stream,
+        }
+    }
 }
 
 pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
@@ -104,8 +124,7 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
 
     let opts = TraceOptions {
         portable: args.portable,
-        packets: args.packets,
-        single: args.single,
+        tracing: args.tracing.into(),
     };
     // The work per ray, counted on a sample (deterministic, unlike the timings).
     // Runs of 16 neighbouring rays, so that packets form as in the timed passes.
