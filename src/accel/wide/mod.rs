@@ -262,6 +262,7 @@ impl WideBvh {
             &r,
             &mut t_max,
             &mut stats.nodes,
+            #[inline(always)]
             |leaf, t_max| {
                 let leaf = leaves[leaf as usize];
                 if leaf.lanes != 0 {
@@ -345,23 +346,31 @@ impl WideBvh {
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, 0.0);
         let (items, leaves, blocks) = (&self.items, &self.leaves, &self.blocks);
-        any_core(l, &self.nodes, &r, t_max, &mut stats.nodes, |leaf| {
-            let leaf = leaves[leaf as usize];
-            if leaf.lanes != 0 {
-                stats.primitive_tests += leaf.lanes as u64;
-                let b = blocks.block(leaf.block as usize, leaf.lanes as usize);
-                if block_hits(l, b, &r, t_max).mask != 0 {
-                    return true;
+        any_core(
+            l,
+            &self.nodes,
+            &r,
+            t_max,
+            &mut stats.nodes,
+            #[inline(always)]
+            |leaf| {
+                let leaf = leaves[leaf as usize];
+                if leaf.lanes != 0 {
+                    stats.primitive_tests += leaf.lanes as u64;
+                    let b = blocks.block(leaf.block as usize, leaf.lanes as usize);
+                    if block_hits(l, b, &r, t_max).mask != 0 {
+                        return true;
+                    }
                 }
-            }
-            for &item in &items[leaf.first as usize..(leaf.first + leaf.count) as usize] {
-                stats.primitive_tests += 1;
-                if test(item, t_max) {
-                    return true;
+                for &item in &items[leaf.first as usize..(leaf.first + leaf.count) as usize] {
+                    stats.primitive_tests += 1;
+                    if test(item, t_max) {
+                        return true;
+                    }
                 }
-            }
-            false
-        })
+                false
+            },
+        )
     }
 
     /// The same closest-hit query on the portable lanes, whatever the CPU (for tests

@@ -134,7 +134,7 @@ impl<'s> ClosestWalk<'s> {
         nodes: &[Node8],
         ray: &T,
         visited: &mut u64,
-        leaf: impl FnOnce(u32, &mut f32),
+        leaf: &mut impl FnMut(u32, &mut f32),
         prefetch_leaf: impl Fn(u32),
     ) -> bool {
         let fetch = |r: u32| {
@@ -265,7 +265,7 @@ impl<'s> AnyWalk<'s> {
         nodes: &[Node8],
         ray: &T,
         visited: &mut u64,
-        leaf: impl FnOnce(u32) -> bool,
+        leaf: &mut impl FnMut(u32) -> bool,
         prefetch_leaf: impl Fn(u32),
     ) -> AnyStep {
         let fetch = |r: u32| {

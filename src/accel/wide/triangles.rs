@@ -512,7 +512,7 @@ impl TriangleBvh {
                     &self.nodes,
                     &s.ray,
                     &mut visited,
-                    |leaf, t_max| {
+                    &mut |leaf, t_max| {
                         let b = self.block(leaf);
                         let h = block_hits(l, b, &s.ray, *t_max);
                         let mut mask = h.mask;
@@ -561,7 +561,7 @@ impl TriangleBvh {
                     &self.nodes,
                     &s.ray,
                     &mut visited,
-                    |leaf| block_hits(l, self.block(leaf), &s.ray, t_max).mask != 0,
+                    &mut |leaf| block_hits(l, self.block(leaf), &s.ray, t_max).mask != 0,
                     |leaf| prefetch_lines(self.block(leaf).words()),
                 );
                 if step != AnyStep::More {
@@ -632,6 +632,7 @@ impl TriangleBvh {
             &p,
             &mut packet_max,
             &mut stats.nodes,
+            #[inline(always)]
             |leaf, pm| {
                 let (b, lb) = (self.block(leaf), bounds.of(leaf));
                 let mut enter = pr.enter(l, lb, &t_max);
@@ -685,21 +686,29 @@ impl TriangleBvh {
         let mut left = n;
         let bounds = self.leaf_bounds();
         let tests = &mut stats.primitive_tests;
-        any_core(l, &self.nodes, &p, packet_max, &mut stats.nodes, |leaf| {
-            let (b, lb) = (self.block(leaf), bounds.of(leaf));
-            let mut enter = pr.enter(l, lb, &t_max);
-            while enter != 0 {
-                let k = enter.trailing_zeros() as usize;
-                enter &= enter - 1;
-                *tests += 1;
-                if block_hits(l, b, &single[k], t_max[k]).mask != 0 {
-                    out[k] = true;
-                    t_max[k] = f32::NEG_INFINITY;
-                    left -= 1;
+        any_core(
+            l,
+            &self.nodes,
+            &p,
+            packet_max,
+            &mut stats.nodes,
+            #[inline(always)]
+            |leaf| {
+                let (b, lb) = (self.block(leaf), bounds.of(leaf));
+                let mut enter = pr.enter(l, lb, &t_max);
+                while enter != 0 {
+                    let k = enter.trailing_zeros() as usize;
+                    enter &= enter - 1;
+                    *tests += 1;
+                    if block_hits(l, b, &single[k], t_max[k]).mask != 0 {
+                        out[k] = true;
+                        t_max[k] = f32::NEG_INFINITY;
+                        left -= 1;
+                    }
                 }
-            }
-            left == 0
-        });
+                left == 0
+            },
+        );
         true
     }
 
@@ -748,6 +757,7 @@ impl TriangleBvh {
             &r,
             &mut t_max,
             &mut stats.nodes,
+            #[inline(always)]
             |leaf, t_max| {
                 *tests += 1;
                 let b = self.block(leaf);
@@ -776,10 +786,18 @@ impl TriangleBvh {
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
         let tests = &mut stats.primitive_tests;
-        any_core(l, &self.nodes, &r, ray.t_max, &mut stats.nodes, |leaf| {
-            *tests += 1;
-            block_hits(l, self.block(leaf), &r, ray.t_max).mask != 0
-        })
+        any_core(
+            l,
+            &self.nodes,
+            &r,
+            ray.t_max,
+            &mut stats.nodes,
+            #[inline(always)]
+            |leaf| {
+                *tests += 1;
+                block_hits(l, self.block(leaf), &r, ray.t_max).mask != 0
+            },
+        )
     }
 }
 
