@@ -155,6 +155,22 @@ pub(super) struct BlockHits {
     pub v: [f32; 8],
 }
 
+/// `x·y − z·w`, never fused. (Kernel helpers are functions, not closures: LLVM may
+/// leave a closure out of line, compiled without AVX2, with a call for every intrinsic.)
+#[inline(always)]
+fn det2<L: Lanes>(l: L, x: L::F, y: L::F, z: L::F, w: L::F) -> L::F {
+    l.sub(l.mul(x, y), l.mul(z, w))
+}
+
+/// `(a·b + c·d) + e·f`, never fused: glam's `dot`.
+#[inline(always)]
+fn dot<L: Lanes>(l: L, a: [L::F; 3], b: [L::F; 3]) -> L::F {
+    l.add(
+        l.add(l.mul(a[0], b[0]), l.mul(a[1], b[1])),
+        l.mul(a[2], b[2]),
+    )
+}
+
 /// The ray against the block's triangles: lane `i` is hit when the scalar test
 /// would hit triangle `i` with `r.t_min < t < t_max`, and then `t`, `u`, `v` are the
 /// scalar test's values (see the module docs).
@@ -163,29 +179,20 @@ pub(super) fn block_hits<L: Lanes>(l: L, b: Block<'_>, r: &RayLanes<L>, t_max: f
     let [dx, dy, dz] = r.d;
     let e1 = [b.row(l, 3), b.row(l, 4), b.row(l, 5)];
     let e2 = [b.row(l, 6), b.row(l, 7), b.row(l, 8)];
-    // `x·y − z·w`, never fused.
-    let det2 = |x, y, z, w| l.sub(l.mul(x, y), l.mul(z, w));
-    // `(a·b + c·d) + e·f`, never fused: glam's `dot`.
-    let dot = |a: [L::F; 3], b: [L::F; 3]| {
-        l.add(
-            l.add(l.mul(a[0], b[0]), l.mul(a[1], b[1])),
-            l.mul(a[2], b[2]),
-        )
-    };
     // p = d × e2 (glam's `cross`: `self.y·rhs.z − rhs.y·self.z`, …)
     let p = [
-        det2(dy, e2[2], e2[1], dz),
-        det2(dz, e2[0], e2[2], dx),
-        det2(dx, e2[1], e2[0], dy),
+        det2(l, dy, e2[2], e2[1], dz),
+        det2(l, dz, e2[0], e2[2], dx),
+        det2(l, dx, e2[1], e2[0], dy),
     ];
-    let det = dot(e1, p);
+    let det = dot(l, e1, p);
     let inv = l.div(l.splat(1.0), det);
     let s = [
         l.sub(r.o[0], b.row(l, 0)),
         l.sub(r.o[1], b.row(l, 1)),
         l.sub(r.o[2], b.row(l, 2)),
     ];
-    let u = l.mul(dot(s, p), inv);
+    let u = l.mul(dot(l, s, p), inv);
     let (zero, one) = (l.splat(0.0), l.splat(1.0));
     // `det != 0` and `0 <= u <= 1` (false for NaN, as `RangeInclusive::contains`).
     let mut mask = l.ne(det, zero) & l.le(zero, u) & l.le(u, one);
@@ -199,14 +206,14 @@ pub(super) fn block_hits<L: Lanes>(l: L, b: Block<'_>, r: &RayLanes<L>, t_max: f
     }
     // q = s × e1
     let q = [
-        det2(s[1], e1[2], e1[1], s[2]),
-        det2(s[2], e1[0], e1[2], s[0]),
-        det2(s[0], e1[1], e1[0], s[1]),
+        det2(l, s[1], e1[2], e1[1], s[2]),
+        det2(l, s[2], e1[0], e1[2], s[0]),
+        det2(l, s[0], e1[1], e1[0], s[1]),
     ];
-    let v = l.mul(dot(r.d, q), inv);
+    let v = l.mul(dot(l, r.d, q), inv);
     // The scalar test rejects `v < 0 || u + v > 1`: a NaN `v` is not rejected there.
     mask &= !(l.lt(v, zero) | l.lt(one, l.add(u, v)));
-    let t = l.mul(dot(e2, q), inv);
+    let t = l.mul(dot(l, e2, q), inv);
     mask &= l.lt(l.splat(r.t_min), t) & l.lt(t, l.splat(t_max));
     // Lanes past the block's triangles are never hit: their zero edges give `det = 0`
     // (or NaN for an infinite direction, and then a NaN `u`), so no caller reads an id

@@ -67,12 +67,11 @@ pub(super) fn packet_bounds<L: Lanes>(
     // Per axis the reciprocal of a same-signed interval is the interval of reciprocals.
     let (a, b) = (safe_recip(d_lo), safe_recip(d_hi));
     let (i_lo, i_hi) = (a.min(b), a.max(b));
-    let v = |p: Vec3| [l.splat(p.x), l.splat(p.y), l.splat(p.z)];
     Some(PacketLanes {
-        o_lo: v(o_lo),
-        o_hi: v(o_hi),
-        i_lo: v(i_lo),
-        i_hi: v(i_hi),
+        o_lo: splat3(l, o_lo),
+        o_hi: splat3(l, o_hi),
+        i_lo: splat3(l, i_lo),
+        i_hi: splat3(l, i_hi),
         near: [
             (s0 & 1) as usize,
             ((s0 >> 1) & 1) as usize,
@@ -87,17 +86,16 @@ impl<L: Lanes> NodeTest<L> for PacketLanes<L> {
     /// the largest of the packet's rays), with a lower bound of their entry distances.
     #[inline(always)]
     fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
-        let range = |axis: usize, row: usize| self.range(l, n, axis, row);
         let [nx, ny, nz] = self.near;
         let t0 = l.max(
-            l.max(range(0, nx).0, range(1, ny).0),
-            l.max(range(2, nz).0, l.splat(self.t_min)),
+            l.max(self.range(l, n, 0, nx).0, self.range(l, n, 1, ny).0),
+            l.max(self.range(l, n, 2, nz).0, l.splat(self.t_min)),
         );
         let t1 = l.min(
             l.mul(
                 l.min(
-                    l.min(range(0, 1 - nx).1, range(1, 1 - ny).1),
-                    range(2, 1 - nz).1,
+                    l.min(self.range(l, n, 0, 1 - nx).1, self.range(l, n, 1, 1 - ny).1),
+                    self.range(l, n, 2, 1 - nz).1,
                 ),
                 l.splat(ROBUST),
             ),
@@ -178,12 +176,9 @@ impl<L: Lanes> PacketRays<L> {
             }
             t[h][lane] = t_min[k];
         }
-        // Plain loads, no `array::map`: LLVM leaves those closures out of line, and the
-        // intrinsics in them become calls.
-        let v = |r: &[[f32; 8]; 3]| [l.load(&r[0]), l.load(&r[1]), l.load(&r[2])];
         Self {
-            o: [v(&o[0]), v(&o[1])],
-            inv: [v(&i[0]), v(&i[1])],
+            o: [load3(l, &o[0]), load3(l, &o[1])],
+            inv: [load3(l, &i[0]), load3(l, &i[1])],
             t_min: [l.load(&t[0]), l.load(&t[1])],
             near,
         }
@@ -199,10 +194,10 @@ impl<L: Lanes> PacketRays<L> {
             let tm: &[f32; 8] = t_max[8 * h..8 * h + 8].try_into().expect("8 lanes");
             let (mut t0, mut t1) = (self.t_min[h], l.load(tm));
             for a in 0..3 {
-                let slab = |row: usize| {
-                    l.mul(l.sub(l.splat(b[2 * a + row]), self.o[h][a]), self.inv[h][a])
-                };
-                let (near, far) = (slab(self.near[a]), slab(1 - self.near[a]));
+                let (o, inv) = (self.o[h][a], self.inv[h][a]);
+                let (rn, rf) = (self.near[a], 1 - self.near[a]);
+                let near = l.mul(l.sub(l.splat(b[2 * a + rn]), o), inv);
+                let far = l.mul(l.sub(l.splat(b[2 * a + rf]), o), inv);
                 // `near > t0 ? near : t0` and `far < t1 ? far : t1`, as `ray_enters`.
                 t0 = l.max(near, t0);
                 t1 = l.min(l.mul(far, l.splat(ROBUST)), t1);
@@ -211,4 +206,19 @@ impl<L: Lanes> PacketRays<L> {
         }
         mask
     }
+}
+
+// Kernel helpers are functions, not closures (nor `array::map`): LLVM may leave a
+// closure out of line, compiled without AVX2, with a call for every intrinsic in it.
+
+/// `p` in all lanes, per axis.
+#[inline(always)]
+fn splat3<L: Lanes>(l: L, p: Vec3) -> [L::F; 3] {
+    [l.splat(p.x), l.splat(p.y), l.splat(p.z)]
+}
+
+/// Three rows of eight.
+#[inline(always)]
+fn load3<L: Lanes>(l: L, r: &[[f32; 8]; 3]) -> [L::F; 3] {
+    [l.load(&r[0]), l.load(&r[1]), l.load(&r[2])]
 }

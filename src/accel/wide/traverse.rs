@@ -48,25 +48,35 @@ impl<L: Lanes> RayLanes<L> {
     }
 }
 
+impl<L: Lanes> RayLanes<L> {
+    /// The distance to the children's planes of row `row` on `axis`. (A method, not a
+    /// closure: LLVM may leave a closure out of line, compiled without AVX2, with a call
+    /// for every intrinsic.)
+    #[inline(always)]
+    fn slab(&self, l: L, n: &Node8, axis: usize, row: usize) -> L::F {
+        l.mul(
+            l.sub(l.load(&n.bounds[2 * axis + row]), self.o[axis]),
+            self.inv[axis],
+        )
+    }
+}
+
 impl<L: Lanes> NodeTest<L> for RayLanes<L> {
     /// Slab test of the eight children: the mask of those entered within
     /// `[t_min, t_max]`, and their entry distances.
     #[inline(always)]
     fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
-        let slab = |axis: usize, row: usize| {
-            l.mul(
-                l.sub(l.load(&n.bounds[2 * axis + row]), self.o[axis]),
-                self.inv[axis],
-            )
-        };
         let [nx, ny, nz] = self.near;
         let t0 = l.max(
-            l.max(slab(0, nx), slab(1, ny)),
-            l.max(slab(2, nz), l.splat(self.t_min)),
+            l.max(self.slab(l, n, 0, nx), self.slab(l, n, 1, ny)),
+            l.max(self.slab(l, n, 2, nz), l.splat(self.t_min)),
         );
         let t1 = l.min(
             l.mul(
-                l.min(l.min(slab(0, 1 - nx), slab(1, 1 - ny)), slab(2, 1 - nz)),
+                l.min(
+                    l.min(self.slab(l, n, 0, 1 - nx), self.slab(l, n, 1, 1 - ny)),
+                    self.slab(l, n, 2, 1 - nz),
+                ),
                 l.splat(ROBUST),
             ),
             l.splat(t_max),
