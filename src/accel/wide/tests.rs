@@ -626,9 +626,10 @@ fn triangle_bvh_leaves_are_packed_blocks_named_in_their_references() {
     assert_eq!(leaves, bvh.leaf_count());
     assert!(cover.iter().all(|&c| c == 1), "the blocks tile the store");
     assert_eq!(bvh.leaf_triangles(), tris.len());
-    // Mean fill well below eight: fixed 320-byte blocks would cost 320 / fill a triangle.
+    // Mean fill below eight (fixed 320-byte blocks would cost 320 / fill a triangle),
+    // though the block-aware SAH fills most leaves.
     let fill = tris.len() as f64 / leaves as f64;
-    assert!(fill > 3.0 && fill < 7.5, "{fill}");
+    assert!(fill > 6.0 && fill < 8.0, "{fill}");
     // And 32 bytes of padding after the last block.
     assert_eq!(bvh.block_bytes(), 40 * tris.len() + 32);
     assert_eq!(
