@@ -189,6 +189,12 @@ impl<'s> ClosestWalk<'s> {
                     self.stack[self.sp] = MaybeUninit::new(h);
                     self.sp += 1;
                 }
+                // The nearest of those waiting is likely next: ask for it too (closest
+                // hits on bunny_sub2 incoherent rays 1-12% faster; for any-hit walks
+                // the same gained nothing).
+                if PREFETCH {
+                    fetch(hits[k - 2].0);
+                }
                 self.cur = hits[k - 1].0;
                 fetch(self.cur);
                 return true;
