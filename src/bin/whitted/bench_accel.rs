@@ -151,7 +151,7 @@ fn scene_table(name: &str, mut desc: SceneDesc, args: &TableArgs) -> Result<(), 
             r.per_ray.primitive_tests as f64 / r.rays.max(1) as f64,
         );
         println!(
-            "(kernel row: tests/ray counts leaf blocks of up to 8 triangles, one ray at a time)"
+            "(kernel row: the batch queries of `bench rays`, packets for the camera rays and a stream for the shadow rays; tests/ray counts leaf blocks of up to 8 triangles)"
         );
     }
     Ok(())
@@ -267,10 +267,13 @@ fn triangle_kernel(scene: &Scene, tris: &[[Vec3; 3]], side: u32) -> Result<Row, 
             }
         })
         .collect();
-    let mut hits = vec![Hit::MISS; rays.len()];
-    let start = Instant::now();
-    bvh.closest_batch(&rays, &mut hits, TraceOptions::default());
-    let primary_s = start.elapsed().as_secs_f64();
+    // Like the other rows: the fastest of [`PASSES`] timed passes (the first also builds
+    // the packets' leaf boxes, which the tree makes on first use).
+    let (hits, primary_s) = fastest_of(PASSES, || {
+        let mut hits = vec![Hit::MISS; rays.len()];
+        bvh.closest_batch(&rays, &mut hits, TraceOptions::default());
+        hits
+    });
     let light = scene.lights.first();
     let shadows: Vec<TriangleRay> = rays
         .iter()
@@ -295,10 +298,11 @@ fn triangle_kernel(scene: &Scene, tris: &[[Vec3; 3]], side: u32) -> Result<Row, 
             })
         })
         .collect();
-    let mut blocked = vec![false; shadows.len()];
-    let start = Instant::now();
-    bvh.any_batch(&shadows, &mut blocked, TraceOptions::default());
-    let shadow_s = start.elapsed().as_secs_f64();
+    let (_, shadow_s) = fastest_of(PASSES, || {
+        let mut blocked = vec![false; shadows.len()];
+        bvh.any_batch(&shadows, &mut blocked, TraceOptions::default());
+        blocked
+    });
     let (c, _) = bvh.count_work(&rays, TraceOptions::default());
     let (_, a) = bvh.count_work(&shadows, TraceOptions::default());
     let mut per_ray = c;
