@@ -147,15 +147,6 @@ impl<'s> ClosestWalk<'s> {
         leaf: &mut impl FnMut(u32, &mut f32),
         prefetch_leaf: impl Fn(u32),
     ) -> bool {
-        let fetch = |r: u32| {
-            if PREFETCH {
-                if r & LEAF_BIT == 0 {
-                    prefetch_lines(&nodes[r as usize]);
-                } else {
-                    prefetch_leaf(r & !LEAF_BIT);
-                }
-            }
-        };
         if self.cur & LEAF_BIT == 0 {
             let n = &nodes[self.cur as usize];
             *visited += 1;
@@ -165,7 +156,7 @@ impl<'s> ClosestWalk<'s> {
                 mask &= mask - 1;
                 if mask == 0 {
                     self.cur = n.child[first];
-                    fetch(self.cur);
+                    fetch::<PREFETCH>(nodes, self.cur, &prefetch_leaf);
                     return true;
                 }
                 // Two or more: sort by entry distance (insertion sort, at most eight),
@@ -192,11 +183,9 @@ impl<'s> ClosestWalk<'s> {
                 // The nearest of those waiting is likely next: ask for it too (closest
                 // hits on bunny_sub2 incoherent rays 1-12% faster; for any-hit walks
                 // the same gained nothing).
-                if PREFETCH {
-                    fetch(hits[k - 2].0);
-                }
+                fetch::<PREFETCH>(nodes, hits[k - 2].0, &prefetch_leaf);
                 self.cur = hits[k - 1].0;
-                fetch(self.cur);
+                fetch::<PREFETCH>(nodes, self.cur, &prefetch_leaf);
                 return true;
             }
         } else {
@@ -213,7 +202,7 @@ impl<'s> ClosestWalk<'s> {
             let (r, t) = unsafe { self.stack[self.sp].assume_init() };
             if t <= self.t_max {
                 self.cur = r;
-                fetch(r);
+                fetch::<PREFETCH>(nodes, r, &prefetch_leaf);
                 return true;
             }
         }
@@ -284,22 +273,13 @@ impl<'s> AnyWalk<'s> {
         leaf: &mut impl FnMut(u32) -> bool,
         prefetch_leaf: impl Fn(u32),
     ) -> AnyStep {
-        let fetch = |r: u32| {
-            if PREFETCH {
-                if r & LEAF_BIT == 0 {
-                    prefetch_lines(&nodes[r as usize]);
-                } else {
-                    prefetch_leaf(r & !LEAF_BIT);
-                }
-            }
-        };
         if self.cur & LEAF_BIT == 0 {
             let n = &nodes[self.cur as usize];
             *visited += 1;
             let (mut mask, _) = ray.hit(l, n, self.t_max);
             if mask != 0 {
                 self.cur = n.child[mask.trailing_zeros() as usize];
-                fetch(self.cur);
+                fetch::<PREFETCH>(nodes, self.cur, &prefetch_leaf);
                 mask &= mask - 1;
                 while mask != 0 {
                     self.stack[self.sp] = MaybeUninit::new(n.child[mask.trailing_zeros() as usize]);
@@ -317,7 +297,7 @@ impl<'s> AnyWalk<'s> {
         self.sp -= 1;
         // SAFETY: entries below the old `sp` were all written by the pushes above.
         self.cur = unsafe { self.stack[self.sp].assume_init() };
-        fetch(self.cur);
+        fetch::<PREFETCH>(nodes, self.cur, &prefetch_leaf);
         AnyStep::More
     }
 }
@@ -339,6 +319,19 @@ pub(super) fn any_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
             AnyStep::More => {}
             AnyStep::Blocked => return true,
             AnyStep::Clear => return false,
+        }
+    }
+}
+
+/// With `PREFETCH`, asks for the node or leaf that child reference `r` names (a leaf
+/// through `prefetch_leaf(index)`), for a walk's next step.
+#[inline(always)]
+fn fetch<const PREFETCH: bool>(nodes: &[Node8], r: u32, prefetch_leaf: &impl Fn(u32)) {
+    if PREFETCH {
+        if r & LEAF_BIT == 0 {
+            prefetch_lines(&nodes[r as usize]);
+        } else {
+            prefetch_leaf(r & !LEAF_BIT);
         }
     }
 }
