@@ -36,6 +36,21 @@ pub trait Lanes: Copy {
     fn ne(self, a: Self::F, b: Self::F) -> u32;
 }
 
+// Kernel helpers are functions, not closures (nor `array::map`): LLVM may leave a
+// closure out of line, compiled without AVX2, with a call for every intrinsic in it.
+
+/// `p` in all lanes, per axis.
+#[inline(always)]
+pub fn splat3<L: Lanes>(l: L, p: crate::math::Vec3) -> [L::F; 3] {
+    [l.splat(p.x), l.splat(p.y), l.splat(p.z)]
+}
+
+/// Three rows of eight.
+#[inline(always)]
+pub fn load3<L: Lanes>(l: L, r: &[[f32; 8]; 3]) -> [L::F; 3] {
+    [l.load(&r[0]), l.load(&r[1]), l.load(&r[2])]
+}
+
 /// Plain-array lanes: the fallback on every CPU.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Portable;

@@ -9,7 +9,7 @@
 //! their own, so the hits are those of single rays.
 //! Incoherent packets are traced ray by ray.
 
-use super::lanes::Lanes;
+use super::lanes::{Lanes, load3, splat3};
 use super::traverse::{NodeTest, ROBUST};
 use super::{Node8, safe_recip};
 use crate::math::Vec3;
@@ -206,19 +206,4 @@ impl<L: Lanes> PacketRays<L> {
         }
         mask
     }
-}
-
-// Kernel helpers are functions, not closures (nor `array::map`): LLVM may leave a
-// closure out of line, compiled without AVX2, with a call for every intrinsic in it.
-
-/// `p` in all lanes, per axis.
-#[inline(always)]
-fn splat3<L: Lanes>(l: L, p: Vec3) -> [L::F; 3] {
-    [l.splat(p.x), l.splat(p.y), l.splat(p.z)]
-}
-
-/// Three rows of eight.
-#[inline(always)]
-fn load3<L: Lanes>(l: L, r: &[[f32; 8]; 3]) -> [L::F; 3] {
-    [l.load(&r[0]), l.load(&r[1]), l.load(&r[2])]
 }

@@ -2,7 +2,7 @@
 //! Everything here is `#[inline(always)]` so that it is compiled into the AVX2 (or
 //! portable) entry point that calls it.
 
-use super::lanes::Lanes;
+use super::lanes::{Lanes, splat3};
 use super::{LEAF_BIT, Node8, STACK, safe_recip};
 use crate::math::Vec3;
 use std::mem::MaybeUninit;
@@ -35,9 +35,9 @@ impl<L: Lanes> RayLanes<L> {
     pub fn new(l: L, origin: Vec3, dir: Vec3, t_min: f32) -> Self {
         let inv = safe_recip(dir);
         Self {
-            o: [l.splat(origin.x), l.splat(origin.y), l.splat(origin.z)],
-            d: [l.splat(dir.x), l.splat(dir.y), l.splat(dir.z)],
-            inv: [l.splat(inv.x), l.splat(inv.y), l.splat(inv.z)],
+            o: splat3(l, origin),
+            d: splat3(l, dir),
+            inv: splat3(l, inv),
             near: [
                 (inv.x < 0.0) as usize,
                 (inv.y < 0.0) as usize,
@@ -46,9 +46,7 @@ impl<L: Lanes> RayLanes<L> {
             t_min,
         }
     }
-}
 
-impl<L: Lanes> RayLanes<L> {
     /// The distance to the children's planes of row `row` on `axis`. (A method, not a
     /// closure: LLVM may leave a closure out of line, compiled without AVX2, with a call
     /// for every intrinsic.)
@@ -100,23 +98,29 @@ pub(super) fn new_stack<T: Copy>() -> [MaybeUninit<T>; STACK] {
     [MaybeUninit::uninit(); STACK]
 }
 
-/// One ray's closest-hit traversal as a state that can be resumed: [`ClosestWalk::step`]
-/// does one node visit or one leaf and says whether there is more to do. The single-ray
-/// query runs one walk to its end; the batch query of `triangles.rs` steps several walks in
-/// turn, so that the cache misses of different rays overlap (one ray's next node is
-/// always a load that waits on the node before it).
-pub(super) struct ClosestWalk<'s> {
-    stack: &'s mut Stack,
+/// One ray's traversal as a state that can be resumed: `step` does one node visit or one
+/// leaf and says whether there is more to do. The single-ray queries run one walk to its
+/// end; the batch queries of `triangles.rs` step several walks in turn, so that the cache
+/// misses of different rays overlap (one ray's next node is always a load that waits on
+/// the node before it). `E` is what the stack holds: a child and its entry distance for
+/// closest hits ([`ClosestWalk`]), a child for any hit ([`AnyWalk`]).
+pub(super) struct Walk<'s, E> {
+    stack: &'s mut [MaybeUninit<E>; STACK],
     sp: usize,
     cur: u32,
-    /// The closest hit so far (the ray's extent to start with).
+    /// The closest hit so far, or for any hit the ray's extent (the extent to start with).
     pub t_max: f32,
 }
 
-impl<'s> ClosestWalk<'s> {
+/// A closest-hit walk, on a [`Stack`].
+pub(super) type ClosestWalk<'s> = Walk<'s, (u32, f32)>;
+/// An any-hit walk, on an [`AnyStack`].
+pub(super) type AnyWalk<'s> = Walk<'s, u32>;
+
+impl<'s, E> Walk<'s, E> {
     /// A walk from the root, for hits closer than `t_max`, on `stack`.
     #[inline(always)]
-    pub fn new(stack: &'s mut Stack, t_max: f32) -> Self {
+    pub fn new(stack: &'s mut [MaybeUninit<E>; STACK], t_max: f32) -> Self {
         Self {
             stack,
             sp: 0,
@@ -132,7 +136,9 @@ impl<'s> ClosestWalk<'s> {
         self.cur = 0;
         self.t_max = t_max;
     }
+}
 
+impl ClosestWalk<'_> {
     /// One node or leaf: `leaf(index, &mut t_max)` tests a leaf's items and narrows
     /// `t_max`. With `PREFETCH`, the node or leaf visited next is asked from memory now
     /// (`prefetch_leaf(index)` for a leaf), to be there when this walk's turn comes again.
@@ -225,15 +231,6 @@ pub(super) fn closest_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32, &mut f32)>(
     *t_max = w.t_max;
 }
 
-/// One ray's any-hit traversal as a state that can be resumed, as [`ClosestWalk`].
-pub(super) struct AnyWalk<'s> {
-    stack: &'s mut AnyStack,
-    sp: usize,
-    cur: u32,
-    /// The ray's extent: hits count before this.
-    pub t_max: f32,
-}
-
 /// Where an [`AnyWalk`] stands after a step.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 pub(super) enum AnyStep {
@@ -242,25 +239,7 @@ pub(super) enum AnyStep {
     Clear,
 }
 
-impl<'s> AnyWalk<'s> {
-    #[inline(always)]
-    pub fn new(stack: &'s mut AnyStack, t_max: f32) -> Self {
-        Self {
-            stack,
-            sp: 0,
-            cur: 0,
-            t_max,
-        }
-    }
-
-    /// Starts over from the root, for a new ray.
-    #[inline(always)]
-    pub fn restart(&mut self, t_max: f32) {
-        self.sp = 0;
-        self.cur = 0;
-        self.t_max = t_max;
-    }
-
+impl AnyWalk<'_> {
     /// One node or leaf, as [`ClosestWalk::step`]; `leaf(index)` is true when one of the
     /// leaf's items blocks the ray.
     #[inline(always)]

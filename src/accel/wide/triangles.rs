@@ -103,6 +103,7 @@ impl Hit {
 pub struct TraceOptions {
     /// The portable lanes even where AVX2 is available.
     pub portable: bool,
+    /// How the rays are walked (see [`Tracing`]).
     pub tracing: Tracing,
 }
 
@@ -423,6 +424,7 @@ impl TriangleBvh {
                     }
                 }
             }
+            // (`tracing` has decided `Auto`.)
             Tracing::Single | Tracing::Auto => {
                 for (ray, o) in rays.iter().zip(out.iter_mut()) {
                     *o = self.closest_one(l, ray, &mut unused);
@@ -451,6 +453,7 @@ impl TriangleBvh {
                     }
                 }
             }
+            // (`tracing` has decided `Auto`.)
             Tracing::Single | Tracing::Auto => {
                 for (ray, o) in rays.iter().zip(out.iter_mut()) {
                     *o = self.any_one(l, ray, &mut unused);
@@ -493,6 +496,9 @@ impl TriangleBvh {
     #[inline(always)]
     fn closest_stream<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [Hit]) {
         out.fill(Hit::MISS);
+        if self.leaves == 0 {
+            return;
+        }
         let mut next = 0;
         // The walks stay in place (each holds its stack) and restart for each new ray.
         let mut stacks: [Stack; STREAM] = [new_stack(); STREAM];
@@ -543,6 +549,9 @@ impl TriangleBvh {
     #[inline(always)]
     fn any_stream<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [bool]) {
         out.fill(false);
+        if self.leaves == 0 {
+            return;
+        }
         let mut next = 0;
         let mut stacks: [AnyStack; STREAM] = [new_stack(); STREAM];
         let mut walks = stacks.each_mut().map(|s| AnyWalk::new(s, 0.0));
@@ -573,9 +582,9 @@ impl TriangleBvh {
         }
     }
 
-    /// The next ray from `rays[*next..]` that can hit something (the others are skipped:
-    /// their answers stay misses), with its walk restarted by `restart(t_max)` and its
-    /// answer so far `state`.
+    /// The next ray from `rays[*next..]` with a non-empty extent (the others are skipped:
+    /// their answers stay misses; the caller checked that the tree is not empty), with its
+    /// walk restarted by `restart(t_max)` and its answer so far `state`.
     #[inline(always)]
     fn start<L: Lanes, S>(
         &self,
@@ -588,9 +597,7 @@ impl TriangleBvh {
         while *next < rays.len() {
             let (k, ray) = (*next, &rays[*next]);
             *next += 1;
-            if self.leaves != 0
-                && ray.t_min.partial_cmp(&ray.t_max) == Some(std::cmp::Ordering::Less)
-            {
+            if ray.t_min.partial_cmp(&ray.t_max) == Some(std::cmp::Ordering::Less) {
                 restart(ray.t_max);
                 return Some(Live {
                     ray: RayLanes::new(l, ray.origin, ray.dir, ray.t_min),
