@@ -210,8 +210,7 @@ impl WideBvh {
         F: FnMut(u32, f32) -> Option<f32>,
     {
         if let Some(b) = &self.small {
-            let t = b.closest(ray, t_max, stats, test);
-            return Closest { t, triangle: None };
+            return Closest::of_callback(b.closest(ray, t_max, stats, test));
         }
         #[cfg(target_arch = "x86_64")]
         if let Some(l) = self.avx2 {
