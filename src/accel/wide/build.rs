@@ -1,8 +1,8 @@
 //! Building the wide BVH: a binary tree by the binned surface area heuristic (Wald 2007),
-//! built in parallel for large inputs, then collapsed into eight-wide nodes by repeatedly
-//! opening the largest child (Wald et al., "Getting Rid of Packets", 2008).
+//! built in parallel for large inputs, then collapsed into eight-wide nodes by the SAH
+//! (`collapse.rs`).
 
-use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, WIDTH};
+use super::{MAX_LEAF, Node8, collapse};
 use crate::math::{Aabb, Vec3};
 
 const BINS: usize = 32;
@@ -12,7 +12,7 @@ const PARALLEL_MIN: usize = 8192;
 /// so the traversal stack) whatever the input.
 const SAH_MAX_DEPTH: usize = 40;
 /// Cost of visiting a node relative to testing one item, for the SAH.
-const TRAVERSAL_COST: f32 = 1.0;
+pub(super) const TRAVERSAL_COST: f32 = 1.0;
 
 /// An item's box and its index, moved around as one 32-byte record while partitioning
 /// (cheaper than chasing an index into a separate bounds array).
@@ -36,7 +36,8 @@ impl PrimRef {
     }
 }
 
-enum BNode {
+/// The binary tree, as built.
+pub(super) enum BNode {
     Leaf {
         bounds: Aabb,
         first: u32,
@@ -49,7 +50,7 @@ enum BNode {
 }
 
 impl BNode {
-    fn bounds(&self) -> Aabb {
+    pub(super) fn bounds(&self) -> Aabb {
         match self {
             BNode::Leaf { bounds, .. } | BNode::Inner { bounds, .. } => *bounds,
         }
@@ -99,14 +100,12 @@ pub(super) fn build(bounds: &[Aabb], in_block: impl Fn(usize) -> bool) -> Collap
     }
     let root = split(&mut refs, 0, 0);
     out.items = refs.iter().map(|r| r.id & !CALLBACK_BIT).collect();
-    out.nodes.push(Node8::EMPTY);
-    match &root {
-        BNode::Leaf { .. } => {
-            let r = collapse_child(&root, &mut out);
-            out.nodes[0].set(0, root.bounds(), r);
-        }
-        BNode::Inner { .. } => collapse_into(&root, 0, &mut out),
-    }
+    let leaf_cost = |first: u32, count: u32| {
+        let leaf = &refs[first as usize..(first + count) as usize];
+        let callbacks = leaf.iter().filter(|r| r.id & CALLBACK_BIT != 0).count() as u32;
+        test_cost([count - callbacks, callbacks])
+    };
+    collapse::collapse(&root, &mut out, &leaf_cost);
     out
 }
 
@@ -315,51 +314,4 @@ fn partition(refs: &mut [PrimRef], cb: &Aabb, split: &Split) -> Option<usize> {
         }
     }
     (i > 0 && i < n).then_some(i)
-}
-
-/// The child reference for `node`: a leaf is emitted as is, an inner node is collapsed.
-fn collapse_child(node: &BNode, out: &mut Collapsed) -> u32 {
-    match node {
-        BNode::Leaf { first, count, .. } => {
-            out.leaves.push((*first, *count));
-            LEAF_BIT | (out.leaves.len() as u32 - 1)
-        }
-        BNode::Inner { .. } => {
-            let index = out.nodes.len();
-            out.nodes.push(Node8::EMPTY);
-            collapse_into(node, index, out);
-            index as u32
-        }
-    }
-}
-
-/// Fills wide node `index` from binary inner node `node`: its two children are opened,
-/// largest surface area first, until there are eight or only leaves are left.
-fn collapse_into(node: &BNode, index: usize, out: &mut Collapsed) {
-    let BNode::Inner { children, .. } = node else {
-        unreachable!("collapse_into takes an inner node")
-    };
-    let mut slots: Vec<&BNode> = vec![&children[0], &children[1]];
-    while slots.len() < WIDTH {
-        let widest = slots
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| matches!(n, BNode::Inner { .. }))
-            .max_by(|a, b| {
-                a.1.bounds()
-                    .half_area()
-                    .total_cmp(&b.1.bounds().half_area())
-            });
-        let Some((k, _)) = widest else { break };
-        let BNode::Inner { children, .. } = slots.swap_remove(k) else {
-            unreachable!()
-        };
-        slots.push(&children[0]);
-        slots.push(&children[1]);
-    }
-    for (slot, child) in slots.into_iter().enumerate() {
-        let r = collapse_child(child, out);
-        out.nodes[index].set(slot, child.bounds(), r);
-    }
-    debug_assert!(out.nodes[index].child.iter().any(|&c| c != EMPTY_SLOT));
 }

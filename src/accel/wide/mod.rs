@@ -22,6 +22,7 @@
 
 mod block;
 mod build;
+mod collapse;
 pub mod lanes;
 mod packet;
 mod traverse;

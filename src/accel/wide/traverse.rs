@@ -260,10 +260,13 @@ impl AnyWalk<'_> {
                 self.cur = n.child[mask.trailing_zeros() as usize];
                 fetch::<PREFETCH>(nodes, self.cur, &prefetch_leaf);
                 mask &= mask - 1;
+                // The others are pushed last slot first, so they are popped in slot order
+                // (the builder puts the cheapest children first).
                 while mask != 0 {
-                    self.stack[self.sp] = MaybeUninit::new(n.child[mask.trailing_zeros() as usize]);
+                    let i = 31 - mask.leading_zeros() as usize;
+                    self.stack[self.sp] = MaybeUninit::new(n.child[i]);
                     self.sp += 1;
-                    mask &= mask - 1;
+                    mask &= !(1 << i);
                 }
                 return AnyStep::More;
             }
