@@ -93,6 +93,16 @@ impl BlockStore {
         }
     }
 
+    /// The address of the block starting at triangle `first`, for prefetching: computed
+    /// without a bounds check, as the prefetch reads nothing (any `first` is harmless).
+    #[inline(always)]
+    pub fn address(&self, first: usize) -> *const i8 {
+        self.words
+            .as_ptr()
+            .cast::<i8>()
+            .wrapping_add(4 * WORDS * first)
+    }
+
     /// Triangles held.
     pub fn triangles(&self) -> usize {
         (self.words.len() - PAD) / WORDS
@@ -131,12 +141,6 @@ impl Block<'_> {
     #[inline(always)]
     fn row<L: Lanes>(&self, l: L, k: usize) -> L::F {
         l.load_prefix(&self.words[k * self.n..], self.n)
-    }
-
-    /// The block's own words (for prefetching them).
-    #[inline(always)]
-    pub fn words(&self) -> &[u32] {
-        &self.words[..WORDS * self.n]
     }
 
     /// The id of the triangle in lane `lane`.

@@ -141,7 +141,7 @@ impl<'s, E> Walk<'s, E> {
 impl ClosestWalk<'_> {
     /// One node or leaf: `leaf(index, &mut t_max)` tests a leaf's items and narrows
     /// `t_max`. With `PREFETCH`, the node or leaf visited next is asked from memory now
-    /// (`prefetch_leaf(index)` for a leaf), to be there when this walk's turn comes again.
+    /// (a leaf's is at `leaf_at(index)`), to be there when this walk's turn comes again.
     /// False when the walk is over.
     #[inline(always)]
     pub fn step<const PREFETCH: bool, L: Lanes, T: NodeTest<L>>(
@@ -151,7 +151,7 @@ impl ClosestWalk<'_> {
         ray: &T,
         visited: &mut u64,
         leaf: &mut impl FnMut(u32, &mut f32),
-        prefetch_leaf: impl Fn(u32),
+        leaf_at: impl Fn(u32) -> *const i8,
     ) -> bool {
         if self.cur & LEAF_BIT == 0 {
             let n = &nodes[self.cur as usize];
@@ -162,7 +162,7 @@ impl ClosestWalk<'_> {
                 mask &= mask - 1;
                 if mask == 0 {
                     self.cur = n.child[first];
-                    fetch::<PREFETCH>(nodes, self.cur, &prefetch_leaf);
+                    fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
                     return true;
                 }
                 // Two or more: sort by entry distance (insertion sort, at most eight),
@@ -189,9 +189,9 @@ impl ClosestWalk<'_> {
                 // The nearest of those waiting is likely next: ask for it too (closest
                 // hits on bunny_sub2 incoherent rays 1-12% faster; for any-hit walks
                 // the same gained nothing).
-                fetch::<PREFETCH>(nodes, hits[k - 2].0, &prefetch_leaf);
+                fetch::<PREFETCH>(nodes, hits[k - 2].0, &leaf_at);
                 self.cur = hits[k - 1].0;
-                fetch::<PREFETCH>(nodes, self.cur, &prefetch_leaf);
+                fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
                 return true;
             }
         } else {
@@ -208,7 +208,7 @@ impl ClosestWalk<'_> {
             let (r, t) = unsafe { self.stack[self.sp].assume_init() };
             if t <= self.t_max {
                 self.cur = r;
-                fetch::<PREFETCH>(nodes, r, &prefetch_leaf);
+                fetch::<PREFETCH>(nodes, r, &leaf_at);
                 return true;
             }
         }
@@ -227,7 +227,7 @@ pub(super) fn closest_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32, &mut f32)>(
 ) {
     let mut stack = new_stack();
     let mut w = ClosestWalk::new(&mut stack, *t_max);
-    while w.step::<false, _, _>(l, nodes, ray, visited, &mut leaf, |_| {}) {}
+    while w.step::<false, _, _>(l, nodes, ray, visited, &mut leaf, |_| std::ptr::null()) {}
     *t_max = w.t_max;
 }
 
@@ -250,7 +250,7 @@ impl AnyWalk<'_> {
         ray: &T,
         visited: &mut u64,
         leaf: &mut impl FnMut(u32) -> bool,
-        prefetch_leaf: impl Fn(u32),
+        leaf_at: impl Fn(u32) -> *const i8,
     ) -> AnyStep {
         if self.cur & LEAF_BIT == 0 {
             let n = &nodes[self.cur as usize];
@@ -258,7 +258,7 @@ impl AnyWalk<'_> {
             let (mut mask, _) = ray.hit(l, n, self.t_max);
             if mask != 0 {
                 self.cur = n.child[mask.trailing_zeros() as usize];
-                fetch::<PREFETCH>(nodes, self.cur, &prefetch_leaf);
+                fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
                 mask &= mask - 1;
                 // The others are pushed last slot first, so they are popped in slot order
                 // (the builder puts the cheapest children first).
@@ -279,7 +279,7 @@ impl AnyWalk<'_> {
         self.sp -= 1;
         // SAFETY: entries below the old `sp` were all written by the pushes above.
         self.cur = unsafe { self.stack[self.sp].assume_init() };
-        fetch::<PREFETCH>(nodes, self.cur, &prefetch_leaf);
+        fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
         AnyStep::More
     }
 }
@@ -297,7 +297,7 @@ pub(super) fn any_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
     let mut stack = new_stack();
     let mut w = AnyWalk::new(&mut stack, t_max);
     loop {
-        match w.step::<false, _, _>(l, nodes, ray, visited, &mut leaf, |_| {}) {
+        match w.step::<false, _, _>(l, nodes, ray, visited, &mut leaf, |_| std::ptr::null()) {
             AnyStep::More => {}
             AnyStep::Blocked => return true,
             AnyStep::Clear => return false,
@@ -305,42 +305,40 @@ pub(super) fn any_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
     }
 }
 
-/// With `PREFETCH`, asks for the node or leaf that child reference `r` names (a leaf
-/// through `prefetch_leaf(index)`), for a walk's next step.
+/// With `PREFETCH`, asks for the node or leaf that child reference `r` names, for a
+/// walk's next step: `leaf_at(index)` is the address of a leaf's first byte. Without a
+/// branch on which of the two `r` is: the choice mispredicted as often as the walk's own
+/// node-or-leaf test, about seven times a ray (cachegrind, bunny_sub1 shadow rays).
+/// Both addresses are computed and one is kept by a mask; neither is dereferenced, so
+/// the one computed from the wrong kind of reference does no harm.
 #[inline(always)]
-fn fetch<const PREFETCH: bool>(nodes: &[Node8], r: u32, prefetch_leaf: &impl Fn(u32)) {
+fn fetch<const PREFETCH: bool>(nodes: &[Node8], r: u32, leaf_at: &impl Fn(u32) -> *const i8) {
     if PREFETCH {
-        if r & LEAF_BIT == 0 {
-            prefetch_lines(&nodes[r as usize]);
-        } else {
-            prefetch_leaf(r & !LEAF_BIT);
+        let node = nodes
+            .as_ptr()
+            .cast::<i8>()
+            .wrapping_add(r as usize * size_of::<Node8>());
+        let leaf = leaf_at(r & !LEAF_BIT);
+        let is_leaf = ((r >> 31) as usize).wrapping_neg();
+        let p = ((leaf as usize & is_leaf) | (node as usize & !is_leaf)) as *const i8;
+        // A node's 224 bytes or a block's at most 320, from wherever in a line they start.
+        for k in 0..6 {
+            prefetch(p.wrapping_add(64 * k));
         }
     }
 }
 
-/// Asks for the cache lines of `x` (a hint: it never faults and changes no value).
+/// Asks for the cache line holding `p`.
 #[inline(always)]
-pub(super) fn prefetch_lines<X: ?Sized>(x: &X) {
+fn prefetch(p: *const i8) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        let p = (x as *const X).cast::<i8>();
-        let size = std::mem::size_of_val(x);
-        if size == 0 {
-            return;
-        }
-        let mut off = 0;
-        while off < size {
-            // SAFETY: SSE is part of x86-64, so `prefetcht0` exists on every CPU this
-            // code runs on; a prefetch reads nothing architecturally and never faults,
-            // and the address stays inside `x`.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(off)) };
-            off += 64;
-        }
-        // The last line, when `x` does not start on a line boundary.
-        // SAFETY: as above; `size - 1` is the last byte of `x`.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(size - 1)) };
+        // SAFETY: SSE is part of x86-64, so `prefetcht0` exists on every CPU this code
+        // runs on; a prefetch reads nothing architecturally and never faults, whatever
+        // the address.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = x;
+    let _ = p;
 }

@@ -15,7 +15,6 @@ use super::lanes::{Lanes, Portable};
 use super::packet::{PACKET, PacketRays, packet_bounds};
 use super::traverse::{
     AnyStack, AnyStep, AnyWalk, ClosestWalk, RayLanes, Stack, any_core, closest_core, new_stack,
-    prefetch_lines,
 };
 use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
@@ -534,7 +533,7 @@ impl TriangleBvh {
                             }
                         }
                     },
-                    |leaf| prefetch_lines(self.block(leaf).words()),
+                    |leaf| self.blocks.address(leaf_block(leaf).0),
                 );
                 if !more {
                     out[s.index] = s.state;
@@ -571,7 +570,7 @@ impl TriangleBvh {
                     &s.ray,
                     &mut visited,
                     &mut |leaf| block_hits(l, self.block(leaf), &s.ray, t_max).mask != 0,
-                    |leaf| prefetch_lines(self.block(leaf).words()),
+                    |leaf| self.blocks.address(leaf_block(leaf).0),
                 );
                 if step != AnyStep::More {
                     out[s.index] = step == AnyStep::Blocked;
