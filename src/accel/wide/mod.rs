@@ -49,8 +49,10 @@ pub const MAX_LEAF: usize = 8;
 const LEAF_BIT: u32 = 0x8000_0000;
 /// The reference of an unused child slot (its box is empty, so it is never entered).
 const EMPTY_SLOT: u32 = u32::MAX;
-/// Entries of the traversal stack: at most `WIDTH − 1` pushes per level, and the builder
-/// bounds the depth at 64 levels (see `build`), so 7 · 64 + 1 fit.
+/// Entries of the traversal stack: at most `WIDTH − 1` pushes per level, and the tree is
+/// at most 71 levels deep (the builder's SAH stops at depth 40; median splits of fewer
+/// than 2^31 items take at most 31 more), so the pushes fill at most 7 · 70 entries, and
+/// a node visit that writes all eight slots past them (the any-hit walk) stays in.
 const STACK: usize = 512;
 
 /// One wide node, 224 bytes (seven 32-byte lines): the children's boxes as six rows of

@@ -3,7 +3,7 @@
 //! portable) entry point that calls it.
 
 use super::lanes::{Lanes, splat3};
-use super::{LEAF_BIT, Node8, STACK, safe_recip};
+use super::{LEAF_BIT, Node8, STACK, WIDTH, safe_recip};
 use crate::math::Vec3;
 use std::mem::MaybeUninit;
 
@@ -261,12 +261,13 @@ impl AnyWalk<'_> {
                 fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
                 mask &= mask - 1;
                 // The others are pushed last slot first, so they are popped in slot order
-                // (the builder puts the cheapest children first).
-                while mask != 0 {
-                    let i = 31 - mask.leading_zeros() as usize;
+                // (the builder puts the cheapest children first). Every slot is written
+                // and the pointer moves only past those hit: a loop over the mask's bits
+                // mispredicted about five times a ray. The entries written past the new
+                // pointer are never read (the stack has room for them, see `STACK`).
+                for i in (0..WIDTH).rev() {
                     self.stack[self.sp] = MaybeUninit::new(n.child[i]);
-                    self.sp += 1;
-                    mask &= !(1 << i);
+                    self.sp += (mask >> i) as usize & 1;
                 }
                 return AnyStep::More;
             }
