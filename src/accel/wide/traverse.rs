@@ -165,7 +165,24 @@ impl ClosestWalk<'_> {
                     fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
                     return true;
                 }
-                // Two or more: sort by entry distance (insertion sort, at most eight),
+                let second = mask.trailing_zeros() as usize;
+                if mask & (mask - 1) == 0 {
+                    // Two, the commonest case after one: the nearer by a select, not a
+                    // branch (it would mispredict half the time). Ties go to `second`,
+                    // as in the sort below.
+                    let (near, far) = if tn[first] < tn[second] {
+                        (first, second)
+                    } else {
+                        (second, first)
+                    };
+                    self.stack[self.sp] = MaybeUninit::new((n.child[far], tn[far]));
+                    self.sp += 1;
+                    fetch::<PREFETCH>(nodes, n.child[far], &leaf_at);
+                    self.cur = n.child[near];
+                    fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
+                    return true;
+                }
+                // More: sort by entry distance (insertion sort, at most eight),
                 // push all but the nearest far-to-near, go on with the nearest.
                 let mut hits = [(0u32, 0f32); 8];
                 hits[0] = (n.child[first], tn[first]);
