@@ -160,23 +160,25 @@ impl ClosestWalk<'_> {
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                if mask == 0 {
-                    self.cur = n.child[first];
-                    fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
-                    return true;
-                }
-                let second = mask.trailing_zeros() as usize;
-                if mask & (mask - 1) == 0 {
-                    // Two, the commonest case after one: the nearer by a select, not a
-                    // branch (it would mispredict half the time). Ties go to `second`,
-                    // as in the sort below.
+                if mask & mask.wrapping_sub(1) == 0 {
+                    // One or two, the commonest cases, without a branch between them
+                    // (it mispredicted about five times a ray): the nearer is taken by a
+                    // select, and the farther is written to the stack and kept only if
+                    // there is one (with one child, `second = first` and that child is
+                    // written above the top, never read). Ties go to `second`, as in
+                    // the sort below.
+                    let second = if mask != 0 {
+                        mask.trailing_zeros() as usize
+                    } else {
+                        first
+                    };
                     let (near, far) = if tn[first] < tn[second] {
                         (first, second)
                     } else {
                         (second, first)
                     };
                     self.stack[self.sp] = MaybeUninit::new((n.child[far], tn[far]));
-                    self.sp += 1;
+                    self.sp += (mask != 0) as usize;
                     fetch::<PREFETCH>(nodes, n.child[far], &leaf_at);
                     self.cur = n.child[near];
                     fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
