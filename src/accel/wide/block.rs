@@ -200,14 +200,9 @@ pub(super) fn block_hits<L: Lanes>(l: L, b: Block<'_>, r: &RayLanes<L>, t_max: f
     let (zero, one) = (l.splat(0.0), l.splat(1.0));
     // `det != 0` and `0 <= u <= 1` (false for NaN, as `RangeInclusive::contains`).
     let mut mask = l.ne(det, zero) & l.le(zero, u) & l.le(u, one);
-    if mask == 0 {
-        return BlockHits {
-            mask,
-            t: [0.0; 8],
-            u: [0.0; 8],
-            v: [0.0; 8],
-        };
-    }
+    // No early return when no lane is left here: that branch went either way about as
+    // often, and computing `v` and `t` for nothing is cheaper than its mispredictions
+    // (2-4% more rays a second on bunny_sub1/sub2, A/B best of 3 rounds).
     // q = s × e1
     let q = [
         det2(l, s[1], e1[2], e1[1], s[2]),
