@@ -258,7 +258,7 @@ impl WideBvh {
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, 0.0);
         let (items, leaves, blocks) = (&self.items, &self.leaves, &self.blocks);
-        closest_core(
+        closest_core::<false, _, _, _>(
             l,
             &self.nodes,
             &r,
@@ -293,6 +293,7 @@ impl WideBvh {
                     }
                 }
             },
+            |_| std::ptr::null(),
         );
         Closest { t: t_max, triangle }
     }
@@ -348,7 +349,7 @@ impl WideBvh {
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, 0.0);
         let (items, leaves, blocks) = (&self.items, &self.leaves, &self.blocks);
-        any_core(
+        any_core::<false, _, _, _>(
             l,
             &self.nodes,
             &r,
@@ -372,6 +373,7 @@ impl WideBvh {
                 }
                 false
             },
+            |_| std::ptr::null(),
         )
     }
 

@@ -235,18 +235,26 @@ impl ClosestWalk<'_> {
 }
 
 /// Closest hit: `leaf(index, &mut t_max)` tests one leaf's items and narrows `t_max`.
+/// With `PREFETCH`, each step asks for the next node or leaf (at `leaf_at(index)`) as
+/// [`ClosestWalk::step`] does, so that it arrives while the current leaf is tested.
 #[inline(always)]
-pub(super) fn closest_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32, &mut f32)>(
+pub(super) fn closest_core<
+    const PREFETCH: bool,
+    L: Lanes,
+    T: NodeTest<L>,
+    F: FnMut(u32, &mut f32),
+>(
     l: L,
     nodes: &[Node8],
     ray: &T,
     t_max: &mut f32,
     visited: &mut u64,
     mut leaf: F,
+    leaf_at: impl Fn(u32) -> *const i8,
 ) {
     let mut stack = new_stack();
     let mut w = ClosestWalk::new(&mut stack, *t_max);
-    while w.step::<false, _, _>(l, nodes, ray, visited, &mut leaf, |_| std::ptr::null()) {}
+    while w.step::<PREFETCH, _, _>(l, nodes, ray, visited, &mut leaf, &leaf_at) {}
     *t_max = w.t_max;
 }
 
@@ -304,20 +312,22 @@ impl AnyWalk<'_> {
     }
 }
 
-/// Any hit: `leaf(index)` is true when one of the leaf's items blocks the ray.
+/// Any hit: `leaf(index)` is true when one of the leaf's items blocks the ray; with
+/// `PREFETCH` as [`closest_core`].
 #[inline(always)]
-pub(super) fn any_core<L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
+pub(super) fn any_core<const PREFETCH: bool, L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
     l: L,
     nodes: &[Node8],
     ray: &T,
     t_max: f32,
     visited: &mut u64,
     mut leaf: F,
+    leaf_at: impl Fn(u32) -> *const i8,
 ) -> bool {
     let mut stack = new_stack();
     let mut w = AnyWalk::new(&mut stack, t_max);
     loop {
-        match w.step::<false, _, _>(l, nodes, ray, visited, &mut leaf, |_| std::ptr::null()) {
+        match w.step::<PREFETCH, _, _>(l, nodes, ray, visited, &mut leaf, &leaf_at) {
             AnyStep::More => {}
             AnyStep::Blocked => return true,
             AnyStep::Clear => return false,
