@@ -347,7 +347,7 @@ fn fetch<const PREFETCH: bool>(nodes: &[Node8], r: u32, leaf_at: &impl Fn(u32) -
         let node = nodes
             .as_ptr()
             .cast::<i8>()
-            .wrapping_add(r as usize * size_of::<Node8>());
+            .wrapping_add((r as usize).wrapping_mul(size_of::<Node8>()));
         let leaf = leaf_at(r & !LEAF_BIT);
         let is_leaf = ((r >> 31) as usize).wrapping_neg();
         let p = ((leaf as usize & is_leaf) | (node as usize & !is_leaf)) as *const i8;
