@@ -674,3 +674,46 @@ fn leaf_references_round_trip_and_never_read_as_the_empty_slot() {
         "268435455 triangles: the triangle BVH holds at most 268435454 (2^28 - 2; a leaf names its first triangle in 28 bits)"
     );
 }
+
+/// Thousands of copies of one triangle: no SAH plane separates their centroids, so the
+/// builder splits at the median down to leaves of eight, and every hit ties with 4,999
+/// others. Every way of walking finds the scalar `t` and an occluder, on both lanes.
+#[test]
+fn coincident_copies_are_found_every_way() {
+    let one = [
+        Vec3::new(-0.5, -0.5, 0.0),
+        Vec3::new(0.5, -0.5, 0.0),
+        Vec3::new(0.0, 0.5, 0.0),
+    ];
+    let mut tris = vec![one; 5000];
+    tris.extend(soup(41, 200));
+    let bvh = TriangleBvh::build(&tris).unwrap();
+    let mesh = soup_mesh(&tris);
+    let mut all = rays(141, 1500);
+    all.extend(camera_rays(Vec3::new(0.1, 0.2, 2.0), 32));
+    let want: Vec<Hit> = all.iter().map(|r| brute(&mesh, r)).collect();
+    let on_copy = want.iter().filter(|h| h.prim < 5000).count();
+    assert!(on_copy > 100, "{on_copy} rays end on the copies");
+    for tracing in [Tracing::Single, Tracing::Packets, Tracing::Stream] {
+        for portable in [false, true] {
+            let opts = TraceOptions { portable, tracing };
+            let mut hits = vec![Hit::MISS; all.len()];
+            let mut any = vec![false; all.len()];
+            bvh.closest_batch(&all, &mut hits, opts);
+            bvh.any_batch(&all, &mut any, opts);
+            for k in 0..all.len() {
+                // Which copy reports the hit depends on the order of the walk (the
+                // soup has a few copies of its own).
+                assert_eq!(hits[k].t, want[k].t, "{opts:?} ray {k}");
+                let corners = |p: u32| tris.get(p as usize);
+                assert!(
+                    corners(hits[k].prim) == corners(want[k].prim),
+                    "{opts:?} ray {k}: {:?} against {:?}",
+                    hits[k],
+                    want[k]
+                );
+                assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
+            }
+        }
+    }
+}
