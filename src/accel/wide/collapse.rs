@@ -35,8 +35,8 @@ struct Plan {
 }
 
 /// Collapses `root` into `out.nodes` (node 0 is the root); `leaf_cost(first, count)` is
-/// the SAH cost of testing a leaf's items, in node-test units. Pushes leaves to
-/// `out.leaves` in the binary tree's left-to-right order.
+/// the SAH cost of testing a leaf's items, in node-test units. Pushes the leaves to
+/// `out.leaves` as it emits them: depth first, each node's children cheapest first.
 pub(super) fn collapse(root: &BNode, out: &mut Collapsed, leaf_cost: &impl Fn(u32, u32) -> f32) {
     let mut plans = Vec::new();
     let top = plan(root, &mut plans, leaf_cost);
