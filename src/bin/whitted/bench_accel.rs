@@ -157,25 +157,34 @@ fn scene_table(name: &str, mut desc: SceneDesc, args: &TableArgs) -> Result<(), 
     Ok(())
 }
 
-/// Timed passes per query in the tables; the fastest counts (a shared machine only ever
-/// slows a pass down).
+/// Timed passes per query in the tables: at least [`PASSES`], then more until
+/// [`MIN_SECONDS`] have gone by (at most [`MAX_PASSES`]); the fastest counts (a shared
+/// machine only ever slows a pass down). A fixed three passes of a few milliseconds each
+/// left the fast rows at the mercy of one busy moment: the 1M torus's `bvh` shadow column
+/// ran from 4.2 to 6.8 Mrays/s between runs of one binary.
 const PASSES: usize = 3;
+const MIN_SECONDS: f64 = 0.25;
+const MAX_PASSES: usize = 100;
 
-/// Runs `pass` `n` times: its (identical) result and the shortest time in seconds.
-fn fastest_of<T>(n: usize, pass: impl Fn() -> T) -> (T, f64) {
+/// Runs `pass` as [`PASSES`] says: its (identical) result and the shortest time in
+/// seconds.
+fn fastest_of<T>(pass: impl Fn() -> T) -> (T, f64) {
+    let begin = Instant::now();
     let mut best = f64::INFINITY;
     let mut out = None;
-    for _ in 0..n.max(1) {
+    let mut n = 0;
+    while n < PASSES || (n < MAX_PASSES && begin.elapsed().as_secs_f64() < MIN_SECONDS) {
         let start = Instant::now();
         let r = pass();
         best = best.min(start.elapsed().as_secs_f64());
         out = Some(r);
+        n += 1;
     }
     (out.expect("at least one pass"), best)
 }
 
 /// Primary rays through pixel centres, then a shadow ray from each hit to the first light,
-/// each pass timed [`PASSES`] times.
+/// each timed as [`fastest_of`] does.
 fn measure(scene: &Scene, side: u32, build_ms: f64) -> Row {
     let rays: Vec<_> = (0..side * side)
         .map(|k| scene.camera.ray(k % side, k / side, 0.5, 0.5))
@@ -190,7 +199,7 @@ fn measure(scene: &Scene, side: u32, build_ms: f64) -> Row {
             })
             .collect::<Vec<(Option<_>, TraversalStats)>>()
     };
-    let (hits, primary_s) = fastest_of(PASSES, primary_pass);
+    let (hits, primary_s) = fastest_of(primary_pass);
     let mut per_ray = TraversalStats::default();
     for (_, s) in &hits {
         per_ray += *s;
@@ -225,7 +234,7 @@ fn measure(scene: &Scene, side: u32, build_ms: f64) -> Row {
                 a
             })
     };
-    let (shadow_stats, shadow_s) = fastest_of(PASSES, shadow_pass);
+    let (shadow_stats, shadow_s) = fastest_of(shadow_pass);
     per_ray += shadow_stats;
     Row {
         build_ms,
@@ -267,9 +276,9 @@ fn triangle_kernel(scene: &Scene, tris: &[[Vec3; 3]], side: u32) -> Result<Row, 
             }
         })
         .collect();
-    // Like the other rows: the fastest of [`PASSES`] timed passes (the first also builds
+    // Like the other rows: the fastest of the timed passes (the first also builds
     // the packets' leaf boxes, which the tree makes on first use).
-    let (hits, primary_s) = fastest_of(PASSES, || {
+    let (hits, primary_s) = fastest_of(|| {
         let mut hits = vec![Hit::MISS; rays.len()];
         bvh.closest_batch(&rays, &mut hits, TraceOptions::default());
         hits
@@ -298,7 +307,7 @@ fn triangle_kernel(scene: &Scene, tris: &[[Vec3; 3]], side: u32) -> Result<Row, 
             })
         })
         .collect();
-    let (_, shadow_s) = fastest_of(PASSES, || {
+    let (_, shadow_s) = fastest_of(|| {
         let mut blocked = vec![false; shadows.len()];
         bvh.any_batch(&shadows, &mut blocked, TraceOptions::default());
         blocked
