@@ -495,6 +495,28 @@ fn packets_find_the_single_ray_hits_with_less_node_work() {
     );
 }
 
+/// `rays` traced every way (each `Tracing`, AVX2 and portable lanes): the options and
+/// the closest hits and any-hit answers they gave.
+fn every_walk(bvh: &TriangleBvh, rays: &[TriangleRay]) -> Vec<(TraceOptions, Vec<Hit>, Vec<bool>)> {
+    let mut out = Vec::new();
+    for tracing in [
+        Tracing::Auto,
+        Tracing::Single,
+        Tracing::Packets,
+        Tracing::Stream,
+    ] {
+        for portable in [false, true] {
+            let opts = TraceOptions { portable, tracing };
+            let mut hits = vec![Hit::MISS; rays.len()];
+            let mut any = vec![false; rays.len()];
+            bvh.closest_batch(rays, &mut hits, opts);
+            bvh.any_batch(rays, &mut any, opts);
+            out.push((opts, hits, any));
+        }
+    }
+    out
+}
+
 /// Every way of walking a batch (one by one, packets, a stream, and the automatic
 /// choice per chunk) gives each ray what it gets alone, on AVX2 and portable lanes.
 #[test]
@@ -528,22 +550,10 @@ fn every_tracing_gives_the_single_ray_hits() {
         .collect();
     let found = want.iter().filter(|h| h.prim != u32::MAX).count();
     assert!(found > all.len() / 5 && found < all.len(), "{found} hits");
-    for tracing in [
-        Tracing::Auto,
-        Tracing::Single,
-        Tracing::Packets,
-        Tracing::Stream,
-    ] {
-        for portable in [false, true] {
-            let opts = TraceOptions { portable, tracing };
-            let mut hits = vec![Hit::MISS; all.len()];
-            let mut any = vec![false; all.len()];
-            bvh.closest_batch(&all, &mut hits, opts);
-            bvh.any_batch(&all, &mut any, opts);
-            for k in 0..all.len() {
-                assert_eq!(hits[k], want[k], "{opts:?} ray {k}");
-                assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
-            }
+    for (opts, hits, any) in every_walk(&bvh, &all) {
+        for k in 0..all.len() {
+            assert_eq!(hits[k], want[k], "{opts:?} ray {k}");
+            assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
         }
     }
 }
@@ -694,26 +704,19 @@ fn coincident_copies_are_found_every_way() {
     let want: Vec<Hit> = all.iter().map(|r| brute(&mesh, r)).collect();
     let on_copy = want.iter().filter(|h| h.prim < 5000).count();
     assert!(on_copy > 100, "{on_copy} rays end on the copies");
-    for tracing in [Tracing::Single, Tracing::Packets, Tracing::Stream] {
-        for portable in [false, true] {
-            let opts = TraceOptions { portable, tracing };
-            let mut hits = vec![Hit::MISS; all.len()];
-            let mut any = vec![false; all.len()];
-            bvh.closest_batch(&all, &mut hits, opts);
-            bvh.any_batch(&all, &mut any, opts);
-            for k in 0..all.len() {
-                // Which copy reports the hit depends on the order of the walk (the
-                // soup has a few copies of its own).
-                assert_eq!(hits[k].t, want[k].t, "{opts:?} ray {k}");
-                let corners = |p: u32| tris.get(p as usize);
-                assert!(
-                    corners(hits[k].prim) == corners(want[k].prim),
-                    "{opts:?} ray {k}: {:?} against {:?}",
-                    hits[k],
-                    want[k]
-                );
-                assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
-            }
+    for (opts, hits, any) in every_walk(&bvh, &all) {
+        for k in 0..all.len() {
+            // Which copy reports the hit depends on the order of the walk (the
+            // soup has a few copies of its own).
+            assert_eq!(hits[k].t, want[k].t, "{opts:?} ray {k}");
+            let corners = |p: u32| tris.get(p as usize);
+            assert!(
+                corners(hits[k].prim) == corners(want[k].prim),
+                "{opts:?} ray {k}: {:?} against {:?}",
+                hits[k],
+                want[k]
+            );
+            assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
         }
     }
 }
