@@ -17,7 +17,9 @@
 //!
 //! Costs are in node-test units weighted by half surface area (the chance that a ray
 //! through the root reaches the node). Leaves are the binary tree's leaves, unchanged:
-//! only the nodes above them change.
+//! only the nodes above them change, so the leaves' costs are the same in every cut and
+//! the choice of cuts minimises the nodes' area alone; the leaves' costs decide the
+//! order of a node's children (cheapest subtree first).
 
 use super::build::{BNode, Collapsed, TRAVERSAL_COST};
 use super::{EMPTY_SLOT, LEAF_BIT, Node8, WIDTH};

@@ -179,6 +179,7 @@ impl ClosestWalk<'_> {
                     };
                     self.stack[self.sp] = MaybeUninit::new((n.child[far], tn[far]));
                     self.sp += (mask != 0) as usize;
+                    // With one child this asks for it twice: cheaper than a branch.
                     fetch::<PREFETCH>(nodes, n.child[far], &leaf_at);
                     self.cur = n.child[near];
                     fetch::<PREFETCH>(nodes, self.cur, &leaf_at);

@@ -263,6 +263,13 @@ impl TriangleBvh {
         self.blocks.block(first, n)
     }
 
+    /// Where the block of a leaf reference (without its `LEAF_BIT`) starts, for the
+    /// walks' prefetch: any bits give an address and none is read (see `fetch`).
+    #[inline(always)]
+    fn leaf_address(&self, leaf: u32) -> *const i8 {
+        self.blocks.address(leaf_block(leaf).0)
+    }
+
     pub fn node_count(&self) -> usize {
         self.nodes.len()
     }
@@ -533,7 +540,7 @@ impl TriangleBvh {
                             }
                         }
                     },
-                    |leaf| self.blocks.address(leaf_block(leaf).0),
+                    |leaf| self.leaf_address(leaf),
                 );
                 if !more {
                     out[s.index] = s.state;
@@ -570,7 +577,7 @@ impl TriangleBvh {
                     &s.ray,
                     &mut visited,
                     &mut |leaf| block_hits(l, self.block(leaf), &s.ray, t_max).mask != 0,
-                    |leaf| self.blocks.address(leaf_block(leaf).0),
+                    |leaf| self.leaf_address(leaf),
                 );
                 if step != AnyStep::More {
                     out[s.index] = step == AnyStep::Blocked;
@@ -666,7 +673,7 @@ impl TriangleBvh {
                 }
                 *pm = t_max.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
             },
-            |leaf| self.blocks.address(leaf_block(leaf).0),
+            |leaf| self.leaf_address(leaf),
         );
         true
     }
@@ -717,7 +724,7 @@ impl TriangleBvh {
                 }
                 left == 0
             },
-            |leaf| self.blocks.address(leaf_block(leaf).0),
+            |leaf| self.leaf_address(leaf),
         );
         true
     }
@@ -785,7 +792,7 @@ impl TriangleBvh {
                     }
                 }
             },
-            |leaf| self.blocks.address(leaf_block(leaf).0),
+            |leaf| self.leaf_address(leaf),
         );
         best
     }
@@ -808,7 +815,7 @@ impl TriangleBvh {
                 *tests += 1;
                 block_hits(l, self.block(leaf), &r, ray.t_max).mask != 0
             },
-            |leaf| self.blocks.address(leaf_block(leaf).0),
+            |leaf| self.leaf_address(leaf),
         )
     }
 }
