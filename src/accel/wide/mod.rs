@@ -25,6 +25,7 @@ mod build;
 mod collapse;
 pub mod lanes;
 mod packet;
+mod plan;
 mod traverse;
 mod triangles;
 

@@ -13,6 +13,7 @@
 use super::block::{Block, BlockStore, BlockTriangle, WORDS, block_hits, pack};
 use super::lanes::{Lanes, Portable};
 use super::packet::{PACKET, PacketRays, packet_bounds};
+use super::plan::Planner;
 use super::traverse::{
     AnyStack, AnyStep, AnyWalk, ClosestWalk, RayLanes, Stack, any_core, closest_core, new_stack,
 };
@@ -21,6 +22,7 @@ use crate::accel::TraversalStats;
 use crate::math::{Aabb, Vec3};
 use rayon::prelude::*;
 use std::sync::OnceLock;
+use std::time::Instant;
 
 /// A ray being traced by a batch query: its lanes, its answer so far (a hit; nothing for
 /// any-hit, whose walk ends at the first), and where the answer goes.
@@ -141,8 +143,10 @@ pub(super) fn leaf_block(leaf: u32) -> (usize, usize) {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Tracing {
     /// Per chunk of [`CHUNK`] rays: [`Tracing::Packets`] when the chunk is coherent (most
-    /// neighbours start together and go almost the same way, as camera rays do), else
-    /// [`Tracing::Stream`].
+    /// neighbours start together and go almost the same way, as camera rays do), else,
+    /// in a batch query, [`Tracing::Single`] or [`Tracing::Stream`], whichever its first
+    /// chunks ran faster (see `plan.rs`); a lone chunk ([`TriangleBvh::closest_chunk`])
+    /// goes as a stream.
     #[default]
     Auto,
     /// Every ray on its own, one after another.
@@ -307,17 +311,41 @@ impl TriangleBvh {
     /// another as a stream of rays in turn; the hits are the same either way.
     pub fn closest_batch(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one hit per ray");
+        let plan = Planner::default();
         rays.par_chunks(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
-            .for_each(|(r, o)| self.closest_chunk(r, o, opts));
+            .for_each(|(r, o)| self.planned(&plan, r, opts, |opts| self.closest_chunk(r, o, opts)));
     }
 
     /// Any-hit answers of `rays` into `out`, in parallel.
     pub fn any_batch(&self, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
+        let plan = Planner::default();
         rays.par_chunks(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
-            .for_each(|(r, o)| self.any_chunk(r, o, opts));
+            .for_each(|(r, o)| self.planned(&plan, r, opts, |opts| self.any_chunk(r, o, opts)));
+    }
+
+    /// Runs `trace` on a chunk of a batch with its way decided: with [`Tracing::Auto`],
+    /// packets for coherent rays, and for the others the way `plan` picks, timed for it.
+    fn planned(
+        &self,
+        plan: &Planner,
+        rays: &[TriangleRay],
+        opts: TraceOptions,
+        trace: impl FnOnce(TraceOptions),
+    ) {
+        let with = |tracing| TraceOptions { tracing, ..opts };
+        if opts.tracing != Tracing::Auto {
+            return trace(opts);
+        }
+        if self.coherent(rays) {
+            return trace(with(Tracing::Packets));
+        }
+        let way = plan.next();
+        let start = Instant::now();
+        trace(with(way));
+        plan.record(way, rays.len(), start.elapsed());
     }
 
     /// Closest hits on the calling thread.
