@@ -47,7 +47,7 @@ impl Planner {
             return WAYS[(k % 2) as usize];
         }
         let best = self.best();
-        if k % EXPLORE == 0 {
+        if k.is_multiple_of(EXPLORE) {
             WAYS[1 - best]
         } else {
             WAYS[best]

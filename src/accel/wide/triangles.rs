@@ -307,8 +307,9 @@ impl TriangleBvh {
 
     /// Closest hits of `rays` into `out` (same length), in parallel over rayon's pool,
     /// each thread taking [`CHUNK`] rays at a time and walking them as `opts.tracing` says.
-    /// By default ([`Tracing::Auto`]) a chunk of coherent rays goes in packets and
-    /// another as a stream of rays in turn; the hits are the same either way.
+    /// By default ([`Tracing::Auto`]) a chunk of coherent rays goes in packets and the
+    /// others one ray after another or as a stream of rays in turn, whichever the batch's
+    /// first chunks ran faster (`plan.rs`); the hits are the same every way.
     pub fn closest_batch(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one hit per ray");
         let plan = Planner::default();

@@ -38,9 +38,10 @@ pub struct RaysArgs {
     #[arg(long)]
     pub portable: bool,
     /// How the rays are walked through the tree: `auto` sends each chunk of 1024 rays
-    /// as packets of 16 when its neighbouring rays are coherent (camera rays), else as a
-    /// stream of 16 rays in turn per thread (their cache misses overlap); `single`,
-    /// `packets` and `stream` force one way. The hits are the same every way.
+    /// as packets of 16 when its neighbouring rays are coherent (camera rays), else one
+    /// ray after another or as a stream of 16 rays in turn per thread (their cache misses
+    /// overlap), whichever the first chunks ran faster; `single`, `packets` and `stream`
+    /// force one way. The hits are the same every way.
     #[arg(long, value_enum, default_value_t = TracingArg::Auto)]
     pub tracing: TracingArg,
 }
