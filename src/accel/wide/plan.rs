@@ -56,10 +56,8 @@ impl Planner {
 
     /// Records that a chunk of `rays` rays went `way` in `time`.
     pub fn record(&self, way: Tracing, rays: usize, time: Duration) {
-        let i = WAYS
-            .iter()
-            .position(|&w| w == way)
-            .expect("one of the two ways");
+        let i = (way == Tracing::Stream) as usize;
+        debug_assert_eq!(WAYS[i], way, "one of the two ways");
         self.nanos[i].fetch_add(time.as_nanos() as u64, Relaxed);
         self.rays[i].fetch_add(rays as u64, Relaxed);
     }
@@ -118,11 +116,12 @@ mod tests {
     #[test]
     fn the_faster_way_takes_all_but_the_exploring_chunks() {
         // Single rays faster: after the trial, single but one chunk in EXPLORE.
-        let [single, stream] = run(&Planner::default(), 8 + 640, 200, 250);
+        let trial = 2 * TRIAL as usize;
+        let [single, stream] = run(&Planner::default(), trial + 640, 200, 250);
         assert_eq!(single + stream, 640);
         assert_eq!(stream, 640 / EXPLORE as usize);
         // The stream faster.
-        let [single, stream] = run(&Planner::default(), 8 + 640, 300, 250);
+        let [single, stream] = run(&Planner::default(), trial + 640, 300, 250);
         assert_eq!(single, 640 / EXPLORE as usize);
         assert_eq!(stream, 640 - single);
     }
@@ -132,7 +131,7 @@ mod tests {
         let p = Planner::default();
         // Streams faster for a while, then single rays become much faster (the averages
         // follow, through the exploring chunks).
-        run(&p, 8 + 64, 300, 250);
+        run(&p, 2 * TRIAL as usize + 64, 300, 250);
         let [single, stream] = run(&p, 3200, 100, 250);
         assert!(single > 3 * stream, "single {single}, stream {stream}");
     }

@@ -327,8 +327,9 @@ impl TriangleBvh {
             .for_each(|(r, o)| self.planned(&plan, r, opts, |opts| self.any_chunk(r, o, opts)));
     }
 
-    /// Runs `trace` on a chunk of a batch with its way decided: with [`Tracing::Auto`],
-    /// packets for coherent rays, and for the others the way `plan` picks, timed for it.
+    /// Runs `trace` on a chunk of a batch with its way decided: as [`Self::tracing`]
+    /// decides, except that with [`Tracing::Auto`] an incoherent chunk goes the way `plan`
+    /// picks, timed for it.
     fn planned(
         &self,
         plan: &Planner,
@@ -337,11 +338,9 @@ impl TriangleBvh {
         trace: impl FnOnce(TraceOptions),
     ) {
         let with = |tracing| TraceOptions { tracing, ..opts };
-        if opts.tracing != Tracing::Auto {
-            return trace(opts);
-        }
-        if self.coherent(rays) {
-            return trace(with(Tracing::Packets));
+        let decided = self.tracing(rays, opts.tracing);
+        if opts.tracing != Tracing::Auto || decided == Tracing::Packets {
+            return trace(with(decided));
         }
         let way = plan.next();
         let start = Instant::now();
