@@ -24,6 +24,7 @@ mod block;
 mod build;
 mod collapse;
 pub mod lanes;
+mod order;
 mod packet;
 mod plan;
 mod traverse;
@@ -31,7 +32,8 @@ mod triangles;
 
 pub use block::BlockTriangle;
 pub use triangles::{
-    Hit, MAX_TRIANGLES, TooManyTriangles, TraceOptions, Tracing, TriangleBvh, TriangleRay,
+    Hit, MAX_TRIANGLES, ORDER_MIN, TooManyTriangles, TraceOptions, Tracing, TriangleBvh,
+    TriangleRay,
 };
 
 use super::{Bvh2, Closest, TraversalStats, TriangleHit};

@@ -8,6 +8,7 @@ use crate::math::Rng;
 const PORTABLE: TraceOptions = TraceOptions {
     portable: true,
     tracing: Tracing::Auto,
+    keep_order: false,
 };
 
 fn point(rng: &mut Rng, half: f32) -> Vec3 {
@@ -495,7 +496,8 @@ fn packets_find_the_single_ray_hits_with_less_node_work() {
     );
 }
 
-/// `rays` traced every way (each `Tracing`, AVX2 and portable lanes): the options and
+/// `rays` traced every way (each `Tracing`, AVX2 and portable lanes, sorted where the
+/// batch would be and in the given order): the options and
 /// the closest hits and any-hit answers they gave.
 fn every_walk(bvh: &TriangleBvh, rays: &[TriangleRay]) -> Vec<(TraceOptions, Vec<Hit>, Vec<bool>)> {
     let mut out = Vec::new();
@@ -505,8 +507,12 @@ fn every_walk(bvh: &TriangleBvh, rays: &[TriangleRay]) -> Vec<(TraceOptions, Vec
         Tracing::Packets,
         Tracing::Stream,
     ] {
-        for portable in [false, true] {
-            let opts = TraceOptions { portable, tracing };
+        for (portable, keep_order) in [(false, false), (true, false), (false, true)] {
+            let opts = TraceOptions {
+                portable,
+                tracing,
+                keep_order,
+            };
             let mut hits = vec![Hit::MISS; rays.len()];
             let mut any = vec![false; rays.len()];
             bvh.closest_batch(rays, &mut hits, opts);
@@ -515,6 +521,88 @@ fn every_walk(bvh: &TriangleBvh, rays: &[TriangleRay]) -> Vec<(TraceOptions, Vec
         }
     }
     out
+}
+
+/// Shadow rays towards `light` from `n` points on the triangles `tris` (a little off
+/// each one, towards the light), in random order: an incoherent batch that sorting
+/// makes coherent.
+fn shadow_rays(tris: &[[Vec3; 3]], light: Vec3, n: usize, seed: u64) -> Vec<TriangleRay> {
+    let mut rng = Rng::new(seed);
+    (0..n)
+        .map(|_| {
+            let [a, b, c] = tris[rng.next_u32() as usize % tris.len()];
+            let (u, v) = (rng.next_f32(), rng.next_f32());
+            let (u, v) = if u + v > 1.0 {
+                (1.0 - u, 1.0 - v)
+            } else {
+                (u, v)
+            };
+            let p = a + (b - a) * u + (c - a) * v;
+            let to = light - p;
+            let dir = to.normalize_or(Vec3::Y);
+            TriangleRay {
+                origin: p + dir * 1e-4,
+                dir,
+                t_min: 0.0,
+                t_max: to.length(),
+            }
+        })
+        .collect()
+}
+
+/// A large incoherent batch is traced in sorted order, and still gives each ray, in its
+/// own slot, what it gets alone: every way of walking, AVX2 and portable lanes.
+#[test]
+fn a_sorted_batch_gives_the_single_ray_hits() {
+    let tris = soup(37, 4000);
+    let bvh = TriangleBvh::build(&tris).unwrap();
+    let mut shadow = shadow_rays(&tris, Vec3::new(0.5, 4.0, 1.0), ORDER_MIN + 1500, 5);
+    for k in (0..shadow.len()).step_by(89) {
+        shadow[k].t_max = shadow[k].t_min;
+    }
+    let opts = TraceOptions::default();
+    let order = bvh
+        .batch_order(&shadow, opts)
+        .expect("shadow rays get sorted");
+    // The order is a permutation, and it puts near origins next to each other.
+    let mut seen = vec![false; shadow.len()];
+    order.iter().for_each(|&i| seen[i as usize] = true);
+    assert!(seen.iter().all(|&s| s));
+    let gap = |o: &mut dyn Iterator<Item = usize>| {
+        let v: Vec<usize> = o.collect();
+        v.windows(2)
+            .map(|w| (shadow[w[0]].origin - shadow[w[1]].origin).length())
+            .sum::<f32>()
+    };
+    let sorted = gap(&mut order.iter().map(|&i| i as usize));
+    let given = gap(&mut (0..shadow.len()));
+    assert!(sorted * 4.0 < given, "sorted {sorted}, given {given}");
+    let keep = TraceOptions {
+        keep_order: true,
+        ..opts
+    };
+    assert_eq!(bvh.batch_order(&shadow, keep), None);
+    assert_eq!(bvh.batch_order(&shadow[..ORDER_MIN - 1], opts), None);
+    let camera = camera_rays(Vec3::new(0.5, 0.8, 3.0), 96);
+    assert!(camera.len() >= ORDER_MIN);
+    assert_eq!(bvh.batch_order(&camera, opts), None, "coherent: kept");
+
+    let mut unused = TraversalStats::default();
+    let want: Vec<Hit> = shadow
+        .iter()
+        .map(|r| bvh.closest_one(Portable, r, &mut unused))
+        .collect();
+    let found = want.iter().filter(|h| h.prim != u32::MAX).count();
+    assert!(
+        found > shadow.len() / 5 && found < shadow.len() * 4 / 5,
+        "{found} hits"
+    );
+    for (opts, hits, any) in every_walk(&bvh, &shadow) {
+        for k in 0..shadow.len() {
+            assert_eq!(hits[k], want[k], "{opts:?} ray {k}");
+            assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
+        }
+    }
 }
 
 /// Every way of walking a batch (one by one, packets, a stream, and the automatic

@@ -12,6 +12,7 @@
 
 use super::block::{Block, BlockStore, BlockTriangle, WORDS, block_hits, pack};
 use super::lanes::{Lanes, Portable};
+use super::order::{Answer, Scratch, sorting_pays};
 use super::packet::{PACKET, PacketRays, packet_bounds};
 use super::plan::Planner;
 use super::traverse::{
@@ -21,7 +22,7 @@ use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
 use crate::math::{Aabb, Vec3};
 use rayon::prelude::*;
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock, PoisonError};
 use std::time::Instant;
 
 /// A ray being traced by a batch query: its lanes, its answer so far (a hit; nothing for
@@ -106,7 +107,20 @@ pub struct TraceOptions {
     pub portable: bool,
     /// How the rays are walked (see [`Tracing`]).
     pub tracing: Tracing,
+    /// Trace a batch in the given order, even where sorting it would pay (see
+    /// [`TriangleBvh::batch_order`]).
+    pub keep_order: bool,
 }
+
+/// Rays a batch needs before [`TriangleBvh::batch_order`] sorts it.
+pub const ORDER_MIN: usize = 8 * CHUNK;
+
+/// How far apart, as a share of the scene's size, the origins of a packet's rays may
+/// lie. Shadow rays sorted by `order.rs` lie this close in runs of 16; camera rays
+/// share one origin. Measured on the EPYC, bunny_sub2 / bunny_sub4 sorted shadow rays
+/// as packets, closest hits in Mrays/s: 1e-3: 4.0 / 3.0; 1e-2: 7.7 / 5.2; 3e-2: 9.2 /
+/// 5.3; 1e-1: 9.2 / 4.6.
+const PACKET_ORIGIN_SPREAD: f32 = 3e-2;
 
 /// Bits of a leaf reference (below the count's three) for its block's first triangle.
 const FIRST_BITS: u32 = 28;
@@ -163,7 +177,7 @@ pub enum Tracing {
 pub const CHUNK: usize = 1024;
 
 /// A wide BVH over triangles, with their data in its leaves.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct TriangleBvh {
     pub(super) nodes: Vec<Node8>,
     blocks: BlockStore,
@@ -172,8 +186,13 @@ pub struct TriangleBvh {
     /// nodes.
     leaf_bounds: OnceLock<LeafBounds>,
     triangles: usize,
-    /// Origins closer than this count as one for a packet (1e-3 of the scene's size).
+    /// How far apart the origins of a packet's rays may lie ([`PACKET_ORIGIN_SPREAD`]
+    /// of the scene's size).
     origin_tolerance: f32,
+    /// The triangles' bounds, the grid in which a batch sorts its rays' origins.
+    bounds: Aabb,
+    /// A sorted batch's working memory, kept for the next ([`Scratch`]).
+    scratch: Mutex<Scratch>,
     /// The CPU's AVX2 token, found once at build instead of on every batch.
     #[cfg(target_arch = "x86_64")]
     avx2: Option<super::lanes::Avx2>,
@@ -235,17 +254,20 @@ impl TriangleBvh {
             leaves: leaves.len(),
             leaf_bounds: OnceLock::new(),
             triangles: triangles.len(),
+            bounds: all,
+            scratch: Mutex::default(),
             origin_tolerance: if all.is_empty() {
                 0.0
             } else {
-                1e-3 * all.extent().length()
+                PACKET_ORIGIN_SPREAD * all.extent().length()
             },
             #[cfg(target_arch = "x86_64")]
             avx2: super::lanes::Avx2::detect(),
         })
     }
 
-    /// Bytes held: nodes and triangle blocks, and the leaf boxes once packets made them.
+    /// Bytes held: nodes and triangle blocks, and the leaf boxes once packets made them;
+    /// not the working memory that a sorted batch keeps for the next (16 bytes a ray).
     pub fn memory_bytes(&self) -> usize {
         self.nodes.len() * std::mem::size_of::<Node8>()
             + self.blocks.memory_bytes()
@@ -310,21 +332,77 @@ impl TriangleBvh {
     /// By default ([`Tracing::Auto`]) a chunk of coherent rays goes in packets and the
     /// others one ray after another or as a stream of rays in turn, whichever the batch's
     /// first chunks ran faster (`plan.rs`); the hits are the same every way.
+    /// A large incoherent batch is first sorted so that neighbouring rays start near one
+    /// another and go the same way ([`Self::batch_order`]); the hits still land in
+    /// `out` in the order of `rays`.
     pub fn closest_batch(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one hit per ray");
         let plan = Planner::default();
-        rays.par_chunks(CHUNK)
-            .zip(out.par_chunks_mut(CHUNK))
-            .for_each(|(r, o)| self.planned(&plan, r, opts, |opts| self.closest_chunk(r, o, opts)));
+        let trace = |r: &[TriangleRay], o: &mut [Hit]| {
+            self.planned(&plan, r, opts, |opts| self.closest_chunk(r, o, opts))
+        };
+        self.batch(rays, out, opts, trace);
     }
 
-    /// Any-hit answers of `rays` into `out`, in parallel.
+    /// Any-hit answers of `rays` into `out`, in parallel, as [`Self::closest_batch`].
     pub fn any_batch(&self, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
         let plan = Planner::default();
-        rays.par_chunks(CHUNK)
-            .zip(out.par_chunks_mut(CHUNK))
-            .for_each(|(r, o)| self.planned(&plan, r, opts, |opts| self.any_chunk(r, o, opts)));
+        let trace = |r: &[TriangleRay], o: &mut [bool]| {
+            self.planned(&plan, r, opts, |opts| self.any_chunk(r, o, opts))
+        };
+        self.batch(rays, out, opts, trace);
+    }
+
+    /// Runs `trace` over `rays` in chunks of [`CHUNK`] on rayon's pool, in the order
+    /// [`Self::batch_order`] gives.
+    fn batch<T: Answer>(
+        &self,
+        rays: &[TriangleRay],
+        out: &mut [T],
+        opts: TraceOptions,
+        trace: impl Fn(&[TriangleRay], &mut [T]) + Sync,
+    ) {
+        if !self.sorts(rays, opts) {
+            rays.par_chunks(CHUNK)
+                .zip(out.par_chunks_mut(CHUNK))
+                .for_each(|(r, o)| trace(r, o));
+            return;
+        }
+        // The kept memory, unless another batch holds it (then this one has its own).
+        let mut scratch = self
+            .scratch
+            .try_lock()
+            .map(|mut s| std::mem::take(&mut *s))
+            .unwrap_or_default();
+        scratch.sort(rays, self.bounds);
+        scratch.trace(rays, out, trace);
+        *self.scratch.lock().unwrap_or_else(PoisonError::into_inner) = scratch;
+    }
+
+    /// Whether a batch query sorts `rays` before tracing them (see [`Self::batch_order`]).
+    fn sorts(&self, rays: &[TriangleRay], opts: TraceOptions) -> bool {
+        !opts.keep_order
+            && rays.len() >= ORDER_MIN
+            && !self.coherent(rays)
+            && sorting_pays(rays, self.bounds)
+    }
+
+    /// The order in which a batch query traces `rays`, as indices into them: `None` for
+    /// their own order, which it keeps when they are coherent already (neighbours start
+    /// together and go the same way, as camera rays do), when there are fewer than
+    /// [`ORDER_MIN`], or when `opts.keep_order` says so. Otherwise, when a sample says
+    /// that it would make neighbours go the same way (shadow rays towards a light, not
+    /// random rays), they are sorted by direction octant and then along a Morton curve
+    /// through their origins (`order.rs`), so that rays that start near one another and
+    /// go the same way are traced together: their nodes are in the cache, and runs of
+    /// them go as packets.
+    pub fn batch_order(&self, rays: &[TriangleRay], opts: TraceOptions) -> Option<Vec<u32>> {
+        self.sorts(rays, opts).then(|| {
+            let mut scratch = Scratch::default();
+            scratch.sort(rays, self.bounds);
+            scratch.order()
+        })
     }
 
     /// Runs `trace` on a chunk of a batch with its way decided: as [`Self::tracing`]

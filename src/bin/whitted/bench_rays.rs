@@ -44,6 +44,12 @@ pub struct RaysArgs {
     /// force one way. The hits are the same every way.
     #[arg(long, value_enum, default_value_t = TracingArg::Auto)]
     pub tracing: TracingArg,
+    /// Trace the rays in the file's order. By default a batch of incoherent rays (not
+    /// camera rays) is first sorted by direction octant and along a Morton curve through
+    /// the origins, so that rays that start near one another and go the same way are
+    /// traced together; the sort is part of the time printed, and the hits are the same.
+    #[arg(long)]
+    pub keep_order: bool,
 }
 
 /// `--tracing` (see [`Tracing`]).
@@ -126,16 +132,28 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     let opts = TraceOptions {
         portable: args.portable,
         tracing: args.tracing.into(),
+        keep_order: args.keep_order,
     };
     // The work per ray, counted on a sample (deterministic, unlike the timings).
-    // Runs of 16 neighbouring rays, so that packets form as in the timed passes.
-    let step = rays.len().div_ceil(65536).max(1);
-    let sample: Vec<TriangleRay> = rays.chunks(16).step_by(step).flatten().copied().collect();
+    // Runs of 16 neighbouring rays in the order the batch traces them, so that packets
+    // form as in the timed passes.
+    let order = pool.install(|| bvh.batch_order(&rays, opts));
+    let traced: Vec<TriangleRay> = match &order {
+        Some(order) => order.iter().map(|&i| rays[i as usize]).collect(),
+        None => rays.clone(),
+    };
+    let step = traced.len().div_ceil(65536).max(1);
+    let sample: Vec<TriangleRay> = traced.chunks(16).step_by(step).flatten().copied().collect();
     let (c, a) = pool.install(|| bvh.count_work(&sample, opts));
     let per = |n: u64| n as f64 / sample.len().max(1) as f64;
     println!(
-        "per ray ({} sampled): closest-hit {:.2} nodes, {:.2} leaf blocks; any-hit {:.2} nodes, {:.2} leaf blocks",
+        "per ray ({} sampled, traced {}): closest-hit {:.2} nodes, {:.2} leaf blocks; any-hit {:.2} nodes, {:.2} leaf blocks",
         sample.len(),
+        if order.is_some() {
+            "sorted"
+        } else {
+            "in file order"
+        },
         per(c.nodes),
         per(c.primitive_tests),
         per(a.nodes),
