@@ -24,6 +24,7 @@
 //! passes of 10 bits. It is stable, so the order depends on the rays alone, not on the
 //! threads.
 
+use super::traverse::prefetch;
 use super::triangles::{CHUNK, Hit, TriangleRay};
 use crate::math::{Aabb, Vec3};
 use rayon::prelude::*;
@@ -36,6 +37,8 @@ const KEY_BITS: u32 = 3 + 3 * AXIS_BITS;
 /// Bits the radix sort takes per pass.
 const DIGIT_BITS: u32 = 10;
 const _: () = assert!(KEY_BITS.is_multiple_of(DIGIT_BITS) && KEY_BITS <= 32);
+/// Rays ahead whose memory the gather of a sorted chunk asks for.
+const AHEAD: usize = 16;
 /// Rays a thread sorts at a time in one pass of the radix sort.
 const PART: usize = 1 << 16;
 
@@ -101,12 +104,23 @@ impl Scratch {
             || (Vec::with_capacity(CHUNK), Vec::with_capacity(CHUNK)),
             |(chunk, found), items| {
                 chunk.clear();
-                chunk.extend(items.iter().map(|i| rays[i.load(Relaxed) as u32 as usize]));
+                let index = |i: &AtomicU64| i.load(Relaxed) as u32 as usize;
+                // The rays are scattered over the batch: ask for them a few ahead
+                // (bunny_sub1 / sub2 shadow rays 1.00-1.07x).
+                for i in items.iter().take(AHEAD) {
+                    prefetch(rays.as_ptr().wrapping_add(index(i)).cast());
+                }
+                for (k, i) in items.iter().enumerate() {
+                    if let Some(a) = items.get(k + AHEAD) {
+                        prefetch(rays.as_ptr().wrapping_add(index(a)).cast());
+                    }
+                    chunk.push(rays[index(i)]);
+                }
                 found.clear();
                 found.resize(items.len(), T::unpack(0));
                 trace(chunk, found);
                 for (i, a) in items.iter().zip(found.iter()) {
-                    answers[i.load(Relaxed) as u32 as usize].store(a.pack(), Relaxed);
+                    answers[index(i)].store(a.pack(), Relaxed);
                 }
             },
         );

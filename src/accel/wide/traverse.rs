@@ -361,7 +361,7 @@ fn fetch<const PREFETCH: bool>(nodes: &[Node8], r: u32, leaf_at: &impl Fn(u32) -
 
 /// Asks for the cache line holding `p`.
 #[inline(always)]
-fn prefetch(p: *const i8) {
+pub(super) fn prefetch(p: *const i8) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
