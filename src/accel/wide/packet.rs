@@ -1,6 +1,6 @@
-//! Coherent packets for [`super::TriangleBvh`]: up to [`PACKET`] rays that share their
-//! origin (within a small tolerance) and the signs of their direction, such as
-//! neighbouring camera rays, walk the tree together. A node is tested once for the
+//! Coherent packets for [`super::TriangleBvh`]: up to [`PACKET`] rays whose origins lie
+//! close together and that share the signs of their direction, such as neighbouring
+//! camera rays or sorted shadow rays (`order.rs`), walk the tree together. A node is tested once for the
 //! whole packet with interval arithmetic over the rays' origins and reciprocal
 //! directions (Wald, Boulos, Shirley, "Ray Tracing Deformable Scenes Using Dynamic
 //! Bounding Volume Hierarchies", 2007): the bound is conservative, so every node any ray

@@ -34,7 +34,7 @@ struct Live<L: Lanes, S> {
 }
 
 /// Consecutive rays whose directions are closer than about 1.8° (this is the cosine's
-/// square) and whose origins coincide count as coherent (see
+/// square) and whose origins lie close together count as coherent (see
 /// [`TriangleBvh::closest_batch`]).
 const COHERENT_COS2: f32 = 0.999;
 /// Pairs of consecutive rays [`TriangleBvh::coherent`] looks at.
@@ -574,10 +574,11 @@ impl TriangleBvh {
         }
     }
 
-    /// Whether most rays of `rays` start where the ray before them starts and go almost
-    /// its way, as neighbouring camera rays do. Such a ray finds the nodes it needs in
-    /// the cache, fetched by the ray before it, and is traced faster alone than in a
-    /// stream, whose bookkeeping then buys nothing.
+    /// Whether most rays of `rays` start near the ray before them (within
+    /// [`PACKET_ORIGIN_SPREAD`] of the scene) and go almost its way, as neighbouring
+    /// camera rays and sorted shadow rays do. Such rays go as packets; a ray of them
+    /// also finds the nodes it needs in the cache, fetched by the ray before it, and is
+    /// traced faster alone than in a stream, whose bookkeeping then buys nothing.
     /// Judged on [`COHERENCE_SAMPLES`] pairs spread over `rays`, a small cost next to
     /// tracing them.
     pub(super) fn coherent(&self, rays: &[TriangleRay]) -> bool {
