@@ -131,6 +131,26 @@ fn validate_accepts_good_and_locates_bad() {
     assert!(stderr(&bad).contains("bad.toml:17:10"), "{}", stderr(&bad));
 }
 
+/// A reader that goes away (`whitted validate s.toml | head -c0`) ends the program
+/// quietly and successfully, not with a panic and a backtrace.
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    let dir = temp_dir("pipe");
+    std::fs::write(dir.join("s.toml"), GOOD).unwrap();
+    let (reader, writer) = std::io::pipe().unwrap();
+    // Closed before the program starts, so its first line meets a broken pipe.
+    drop(reader);
+    let o = Command::new(env!("CARGO_BIN_EXE_whitted"))
+        .args(["validate", "s.toml"])
+        .current_dir(&dir)
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("the binary runs");
+    assert!(o.status.success(), "{:?}: {}", o.status, stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}
+
 /// Every class of bad input: exit 2, `file:line:col` in the message, and an existing
 /// output file left exactly as it was.
 #[test]

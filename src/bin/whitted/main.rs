@@ -50,6 +50,7 @@ fn input_error(error: impl Into<anyhow::Error>) -> Failure {
 }
 
 fn main() -> ExitCode {
+    quiet_on_closed_stdout();
     let cli = Cli::parse();
     let result = match cli.command {
         None => run_render(RenderArgs {
@@ -70,6 +71,30 @@ fn main() -> ExitCode {
             ExitCode::from(f.code)
         }
     }
+}
+
+/// Ends the program quietly, with success, when the reader of its standard output has
+/// gone (`whitted bench | head`), as other command-line tools end on a closed pipe.
+/// Rust ignores SIGPIPE, so the write fails instead, and `println!` turns the failure
+/// into a panic with a backtrace; the hook catches that one panic and passes on others.
+fn quiet_on_closed_stdout() {
+    let report = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let message = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        // EPIPE is 32 on Linux and macOS; Windows says "pipe is being closed" (232).
+        let closed = ["os error 32)", "os error 232)"]
+            .iter()
+            .any(|code| message.ends_with(code));
+        if message.starts_with("failed printing to stdout") && closed {
+            std::process::exit(0);
+        }
+        report(info)
+    }));
 }
 
 fn format_error(e: &anyhow::Error) -> String {
