@@ -392,6 +392,57 @@ fn empty_and_non_finite_inputs_are_harmless() {
     assert!(!w.any(&ray, 5.0, &mut s, |_, _| true));
 }
 
+/// Rays with a NaN or an infinity in their origin or direction miss, on every path:
+/// their slab tests would otherwise enter every child, empty slots too.
+#[test]
+fn non_finite_rays_miss() {
+    let tris = soup(41, 500);
+    let bvh = TriangleBvh::build(&tris).unwrap();
+    let bounds: Vec<Aabb> = tris
+        .iter()
+        .map(|t| Aabb::from_points(t.iter().copied()))
+        .collect();
+    let wide = WideBvh::build(&bounds);
+    let bad = [
+        (Vec3::splat(f32::NAN), Vec3::X),
+        (Vec3::new(f32::INFINITY, 0.0, 0.0), Vec3::X),
+        (Vec3::new(f32::NEG_INFINITY, 0.2, 0.1), Vec3::X),
+        (Vec3::ZERO, Vec3::new(f32::NAN, 0.0, 1.0)),
+        (Vec3::ZERO, Vec3::new(f32::INFINITY, 0.0, 0.0)),
+        (Vec3::ZERO, Vec3::splat(f32::NAN)),
+    ];
+    // Each bad ray among good ones, in runs long enough for packets.
+    let good = rays(7, 40);
+    let mut batch = Vec::new();
+    for (origin, dir) in bad {
+        batch.extend(good.iter().take(20));
+        batch.push(TriangleRay {
+            origin,
+            dir,
+            t_min: 0.0,
+            t_max: f32::INFINITY,
+        });
+        let mut s = TraversalStats::default();
+        let ray = Ray::new(origin, dir);
+        assert!(wide.closest(&ray, 9.0, &mut s, |_, _| Some(1.0)).t == 9.0);
+        assert!(!wide.any(&ray, 9.0, &mut s, |_, _| true));
+    }
+    let mut unused = TraversalStats::default();
+    let want: Vec<Hit> = batch
+        .iter()
+        .map(|r| bvh.closest_one(Portable, r, &mut unused))
+        .collect();
+    for (opts, hits, any) in every_walk(&bvh, &batch) {
+        for k in 0..batch.len() {
+            assert_eq!(hits[k], want[k], "{opts:?} ray {k}");
+            assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
+        }
+    }
+    for k in (20..batch.len()).step_by(21) {
+        assert_eq!(want[k], Hit::MISS, "ray {k}");
+    }
+}
+
 #[test]
 fn hand_placed_triangle_is_hit_at_the_right_t() {
     // The triangle x + y + z = 1 in the positive octant; the ray along the diagonal
@@ -560,6 +611,10 @@ fn a_sorted_batch_gives_the_single_ray_hits() {
     for k in (0..shadow.len()).step_by(89) {
         shadow[k].t_max = shadow[k].t_min;
     }
+    // Non-finite origins and directions get some key and miss.
+    shadow[10].origin = Vec3::splat(f32::NAN);
+    shadow[20].origin.x = f32::NEG_INFINITY;
+    shadow[30].dir = Vec3::new(f32::NAN, 1.0, 0.0);
     let opts = TraceOptions::default();
     let order = bvh
         .batch_order(&shadow, opts)
@@ -572,6 +627,7 @@ fn a_sorted_batch_gives_the_single_ray_hits() {
         let v: Vec<usize> = o.collect();
         v.windows(2)
             .map(|w| (shadow[w[0]].origin - shadow[w[1]].origin).length())
+            .filter(|d| d.is_finite())
             .sum::<f32>()
     };
     let sorted = gap(&mut order.iter().map(|&i| i as usize));

@@ -85,6 +85,19 @@ pub struct TriangleRay {
     pub t_max: f32,
 }
 
+impl TriangleRay {
+    /// Whether the ray can hit anything: a finite origin and direction and an extent
+    /// `t_min < t_max` (not NaN). Other rays miss. The slab test needs this: a NaN in
+    /// it (from a NaN, or from `inf − inf` or `inf · 0` with an infinite origin or
+    /// direction) would let the ray into every child, even the empty slots of a node.
+    #[inline(always)]
+    pub fn traceable(&self) -> bool {
+        self.origin.is_finite()
+            && self.dir.is_finite()
+            && self.t_min.partial_cmp(&self.t_max) == Some(std::cmp::Ordering::Less)
+    }
+}
+
 /// A closest hit: the triangle's index in the input and `t`; a miss is `t = inf` and
 /// index `u32::MAX`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -383,7 +396,7 @@ impl TriangleBvh {
     /// Whether a batch query sorts `rays` before tracing them (see [`Self::batch_order`]).
     fn sorts(&self, rays: &[TriangleRay], opts: TraceOptions) -> bool {
         !opts.keep_order
-            && rays.len() >= ORDER_MIN
+            && (ORDER_MIN..=u32::MAX as usize).contains(&rays.len())
             && !self.coherent(rays)
             && sorting_pays(rays, self.bounds)
     }
@@ -710,7 +723,7 @@ impl TriangleBvh {
         while *next < rays.len() {
             let (k, ray) = (*next, &rays[*next]);
             *next += 1;
-            if ray.t_min.partial_cmp(&ray.t_max) == Some(std::cmp::Ordering::Less) {
+            if ray.traceable() {
                 restart(ray.t_max);
                 return Some(Live {
                     ray: RayLanes::new(l, ray.origin, ray.dir, ray.t_min),
@@ -850,7 +863,7 @@ impl TriangleBvh {
         let mut dirs = [Vec3::ZERO; PACKET];
         let mut t_min = f32::INFINITY;
         for (k, r) in rays.iter().enumerate() {
-            if r.t_min.partial_cmp(&r.t_max) != Some(std::cmp::Ordering::Less) {
+            if !r.traceable() {
                 return None;
             }
             origins[k] = r.origin;
@@ -869,7 +882,7 @@ impl TriangleBvh {
         stats: &mut TraversalStats,
     ) -> Hit {
         let mut best = Hit::MISS;
-        if self.leaves == 0 || ray.t_min.partial_cmp(&ray.t_max) != Some(std::cmp::Ordering::Less) {
+        if self.leaves == 0 || !ray.traceable() {
             return best;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
@@ -906,7 +919,7 @@ impl TriangleBvh {
 
     #[inline(always)]
     fn any_one<L: Lanes>(&self, l: L, ray: &TriangleRay, stats: &mut TraversalStats) -> bool {
-        if self.leaves == 0 || ray.t_min.partial_cmp(&ray.t_max) != Some(std::cmp::Ordering::Less) {
+        if self.leaves == 0 || !ray.traceable() {
             return false;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
