@@ -590,3 +590,41 @@ fn cuboid_ray_in_face_plane_misses() {
     );
     assert_eq!(b.intersect(&ray, f32::INFINITY), None);
 }
+
+/// Rays with a NaN or an infinity in their origin or direction (a degenerate normal
+/// upstream can make one) must not break an accelerator: no panic, and rays that are NaN
+/// through and through hit nothing. (With one NaN component, some shapes still find a
+/// `t` from the others, and the accelerators that skip such rays then differ from
+/// `none`: garbage in, no crash out.)
+#[test]
+fn non_finite_rays_are_harmless_with_every_accelerator() {
+    let nan = f32::NAN;
+    let inf = f32::INFINITY;
+    let rays = [
+        (Vec3::splat(nan), Vec3::X, true),
+        (Vec3::ZERO, Vec3::new(nan, 0.0, 1.0), false),
+        (Vec3::ZERO, Vec3::splat(nan), true),
+        (Vec3::new(inf, 0.0, 0.0), Vec3::X, false),
+        (Vec3::new(-inf, 0.1, 0.2), Vec3::X, false),
+        (Vec3::ZERO, Vec3::new(inf, 0.0, 0.0), false),
+    ];
+    for seed in 0..60u64 {
+        let (desc, _) = random_scene(seed);
+        let reference = Scene::build(desc).expect("random scene builds");
+        for kind in AccelKind::ALL {
+            let scene = reference.clone().with_accel(kind);
+            for (origin, dir, is_nan) in rays {
+                let ray = Ray::new(origin, dir);
+                let mut s = TraversalStats::default();
+                let hit = scene.intersect(&ray, f32::INFINITY, &mut s);
+                let blocked = scene.occluded(&ray, 1e9, &mut s);
+                if is_nan {
+                    assert!(
+                        hit.is_none() && !blocked,
+                        "seed {seed}, {kind}, {ray:?}: {hit:?}"
+                    );
+                }
+            }
+        }
+    }
+}
