@@ -427,17 +427,7 @@ fn non_finite_rays_miss() {
         assert!(wide.closest(&ray, 9.0, &mut s, |_, _| Some(1.0)).t == 9.0);
         assert!(!wide.any(&ray, 9.0, &mut s, |_, _| true));
     }
-    let mut unused = TraversalStats::default();
-    let want: Vec<Hit> = batch
-        .iter()
-        .map(|r| bvh.closest_one(Portable, r, &mut unused))
-        .collect();
-    for (opts, hits, any) in every_walk(&bvh, &batch) {
-        for k in 0..batch.len() {
-            assert_eq!(hits[k], want[k], "{opts:?} ray {k}");
-            assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
-        }
-    }
+    let want = assert_every_walk_gives_the_single_ray_hits(&bvh, &batch);
     for k in (20..batch.len()).step_by(21) {
         assert_eq!(want[k], Hit::MISS, "ray {k}");
     }
@@ -643,22 +633,32 @@ fn a_sorted_batch_gives_the_single_ray_hits() {
     assert!(camera.len() >= ORDER_MIN);
     assert_eq!(bvh.batch_order(&camera, opts), None, "coherent: kept");
 
-    let mut unused = TraversalStats::default();
-    let want: Vec<Hit> = shadow
-        .iter()
-        .map(|r| bvh.closest_one(Portable, r, &mut unused))
-        .collect();
+    let want = assert_every_walk_gives_the_single_ray_hits(&bvh, &shadow);
     let found = want.iter().filter(|h| h.prim != u32::MAX).count();
     assert!(
         found > shadow.len() / 5 && found < shadow.len() * 4 / 5,
         "{found} hits"
     );
-    for (opts, hits, any) in every_walk(&bvh, &shadow) {
-        for k in 0..shadow.len() {
+}
+
+/// Checks that every way of walking `rays` ([`every_walk`]) gives each ray the hit it
+/// gets alone, and returns those hits.
+fn assert_every_walk_gives_the_single_ray_hits(
+    bvh: &TriangleBvh,
+    rays: &[TriangleRay],
+) -> Vec<Hit> {
+    let mut unused = TraversalStats::default();
+    let want: Vec<Hit> = rays
+        .iter()
+        .map(|r| bvh.closest_one(Portable, r, &mut unused))
+        .collect();
+    for (opts, hits, any) in every_walk(bvh, rays) {
+        for k in 0..rays.len() {
             assert_eq!(hits[k], want[k], "{opts:?} ray {k}");
             assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
         }
     }
+    want
 }
 
 /// Every way of walking a batch (one by one, packets, a stream, and the automatic
@@ -687,19 +687,9 @@ fn every_tracing_gives_the_single_ray_hits() {
         })
         .collect();
     all.extend(&zero);
-    let mut unused = TraversalStats::default();
-    let want: Vec<Hit> = all
-        .iter()
-        .map(|r| bvh.closest_one(Portable, r, &mut unused))
-        .collect();
+    let want = assert_every_walk_gives_the_single_ray_hits(&bvh, &all);
     let found = want.iter().filter(|h| h.prim != u32::MAX).count();
     assert!(found > all.len() / 5 && found < all.len(), "{found} hits");
-    for (opts, hits, any) in every_walk(&bvh, &all) {
-        for k in 0..all.len() {
-            assert_eq!(hits[k], want[k], "{opts:?} ray {k}");
-            assert_eq!(any[k], want[k].prim != u32::MAX, "{opts:?} ray {k}");
-        }
-    }
 }
 
 /// The packets' leaf-box test, eight rays at a time, answers as the scalar one does.
