@@ -345,9 +345,10 @@ impl TriangleBvh {
     /// By default ([`Tracing::Auto`]) a chunk of coherent rays goes in packets and the
     /// others one ray after another or as a stream of rays in turn, whichever the batch's
     /// first chunks ran faster (`plan.rs`); the hits are the same every way.
-    /// A large incoherent batch is first sorted so that neighbouring rays start near one
-    /// another and go the same way ([`Self::batch_order`]); the hits still land in
-    /// `out` in the order of `rays`.
+    /// A large batch of scattered rays that sorting makes coherent (shadow rays towards a
+    /// light) is first sorted so that neighbouring rays start near one another and go
+    /// the same way ([`Self::batch_order`]); the hits still land in `out` in the order
+    /// of `rays`.
     pub fn closest_batch(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
         assert_eq!(rays.len(), out.len(), "one hit per ray");
         let plan = Planner::default();
