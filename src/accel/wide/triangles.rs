@@ -397,6 +397,7 @@ impl TriangleBvh {
     /// Whether a batch query sorts `rays` before tracing them (see [`Self::batch_order`]).
     fn sorts(&self, rays: &[TriangleRay], opts: TraceOptions) -> bool {
         !opts.keep_order
+            && self.leaves > 0
             && (ORDER_MIN..=u32::MAX as usize).contains(&rays.len())
             && !self.coherent(rays)
             && sorting_pays(rays, self.bounds)
