@@ -18,7 +18,9 @@
 //!
 //! Random rays (random origins and directions) gain less: sorted, they share the cache
 //! near their origins but go different ways (bunny_sub4: 1.10x / 1.18x one ray after
-//! another).
+//! another, sorted offline). That is less than the sort itself costs (about 35 ms a batch
+//! of 1M rays here, with the gather and the answers' return), so [`sorting_pays`] keeps
+//! them in their order.
 //!
 //! The sort is a parallel least-significant-digit radix sort of the 30-bit keys, three
 //! passes of 10 bits. It is stable, so the order depends on the rays alone, not on the
