@@ -44,10 +44,11 @@ pub struct RaysArgs {
     /// force one way. The hits are the same every way.
     #[arg(long, value_enum, default_value_t = TracingArg::Auto)]
     pub tracing: TracingArg,
-    /// Trace the rays in the file's order. By default a batch of incoherent rays (not
-    /// camera rays) is first sorted by direction octant and along a Morton curve through
-    /// the origins, so that rays that start near one another and go the same way are
-    /// traced together; the sort is part of the time printed, and the hits are the same.
+    /// Trace the rays in the file's order. By default scattered rays that sorting makes
+    /// coherent (shadow rays towards a light; not camera rays, not random rays) are first
+    /// sorted by direction octant and along a Morton curve through the origins, so that
+    /// rays that start near one another and go the same way are traced together; the
+    /// sort is part of the time printed, and the hits are the same.
     #[arg(long)]
     pub keep_order: bool,
 }
@@ -138,12 +139,14 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     // Runs of 16 neighbouring rays in the order the batch traces them, so that packets
     // form as in the timed passes.
     let order = pool.install(|| bvh.batch_order(&rays, opts));
-    let traced: Vec<TriangleRay> = match &order {
-        Some(order) => order.iter().map(|&i| rays[i as usize]).collect(),
-        None => rays.clone(),
-    };
-    let step = traced.len().div_ceil(65536).max(1);
-    let sample: Vec<TriangleRay> = traced.chunks(16).step_by(step).flatten().copied().collect();
+    let traced = |k: usize| rays[order.as_ref().map_or(k, |o| o[k] as usize)];
+    let n = rays.len();
+    let step = n.div_ceil(65536).max(1);
+    let sample: Vec<TriangleRay> = (0..n)
+        .step_by(16 * step)
+        .flat_map(|first| first..(first + 16).min(n))
+        .map(traced)
+        .collect();
     let (c, a) = pool.install(|| bvh.count_work(&sample, opts));
     let per = |n: u64| n as f64 / sample.len().max(1) as f64;
     println!(
