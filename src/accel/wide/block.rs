@@ -12,6 +12,7 @@
 //! AVX2 and portable lanes alike: renders do not depend on the accelerator.
 
 use super::lanes::Lanes;
+use super::pages::Pages;
 use super::traverse::RayLanes;
 use crate::math::Vec3;
 
@@ -49,10 +50,10 @@ const PAD: usize = 8;
 /// ([`Lanes::load_prefix`]), so the lanes past `n` are zero (zero edges: `det = 0`,
 /// never hit) and no id or next block's word is ever fed to a float operation. Eight
 /// zero words follow the last block, so that every row's eight-word window lies in the
-/// store.
+/// store. A large store lies on huge pages ([`Pages`]).
 #[derive(Clone, Debug)]
 pub(super) struct BlockStore {
-    words: Vec<u32>,
+    words: Pages<u32>,
 }
 
 impl Default for BlockStore {
@@ -65,16 +66,17 @@ impl BlockStore {
     /// Room for `triangles` triangles, all zero until written by [`pack`].
     pub fn zeroed(triangles: usize) -> Self {
         Self {
-            words: vec![0; WORDS * triangles + PAD],
+            words: Pages::zeroed(WORDS * triangles + PAD),
         }
     }
 
-    /// Appends a block of `tris` (1 to 8, in lane order) and returns its first triangle.
-    pub fn push(&mut self, tris: &[(u32, BlockTriangle)]) -> usize {
-        let first = self.triangles();
-        self.words.resize(self.words.len() + WORDS * tris.len(), 0);
-        pack(&mut self.words[WORDS * first..], tris);
-        first
+    /// The blocks packed one after another into `words` by [`push`], as a store.
+    pub fn from_packed(mut words: Vec<u32>) -> Self {
+        debug_assert!(words.len().is_multiple_of(WORDS));
+        words.resize(words.len() + PAD, 0);
+        Self {
+            words: Pages::from_vec(words),
+        }
     }
 
     /// The blocks' words (without the padding), for filling blocks in place (see
@@ -111,6 +113,20 @@ impl BlockStore {
     pub fn memory_bytes(&self) -> usize {
         self.words.len() * 4
     }
+
+    /// Whether the words lie on huge pages ([`Pages::is_mapped`]).
+    pub fn is_mapped(&self) -> bool {
+        self.words.is_mapped()
+    }
+}
+
+/// Appends a block of `tris` (1 to 8, in lane order) to the packed words `words` (for
+/// [`BlockStore::from_packed`]) and returns its first triangle.
+pub(super) fn push(words: &mut Vec<u32>, tris: &[(u32, BlockTriangle)]) -> usize {
+    let first = words.len() / WORDS;
+    words.resize(words.len() + WORDS * tris.len(), 0);
+    pack(&mut words[WORDS * first..], tris);
+    first
 }
 
 /// Writes `tris` (1 to 8) as one packed block into the first `10 · tris.len()` words of

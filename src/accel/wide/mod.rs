@@ -26,6 +26,7 @@ mod collapse;
 pub mod lanes;
 mod order;
 mod packet;
+mod pages;
 mod plan;
 mod traverse;
 mod triangles;
@@ -40,7 +41,9 @@ use super::{Bvh2, Closest, TraversalStats, TriangleHit};
 use crate::math::{Aabb, Ray, Vec3};
 use block::{BlockStore, block_hits};
 use lanes::{Lanes, Portable};
+use pages::Pages;
 use traverse::{RayLanes, any_core, closest_core};
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 /// Children per node: one 8-lane test per node.
 pub const WIDTH: usize = 8;
@@ -61,7 +64,7 @@ const STACK: usize = 512;
 /// One wide node, 224 bytes (seven 32-byte lines): the children's boxes as six rows of
 /// eight floats (`min x`, `max x`, `min y`, `max y`, `min z`, `max z`), then the eight
 /// child references. Unused slots have an empty box (`min = +inf`, `max = −inf`).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C, align(32))]
 pub struct Node8 {
     bounds: [[f32; WIDTH]; 6],
@@ -116,7 +119,7 @@ const _: () = assert!(std::mem::size_of::<Leaf>() == 16);
 /// caller's callback.
 #[derive(Clone, Debug)]
 pub struct WideBvh {
-    nodes: Vec<Node8>,
+    nodes: Pages<Node8>,
     leaves: Vec<Leaf>,
     items: Vec<u32>,
     blocks: BlockStore,
@@ -151,7 +154,7 @@ impl WideBvh {
         let c = build::build(bounds, |i| tri(i as u32).is_some());
         let mut leaves = Vec::with_capacity(c.leaves.len());
         let mut items = Vec::new();
-        let mut blocks = BlockStore::default();
+        let mut words = Vec::new();
         let mut block_count = 0;
         for &(first, count) in &c.leaves {
             let mine = &c.items[first as usize..(first + count) as usize];
@@ -167,7 +170,7 @@ impl WideBvh {
                 0
             } else {
                 block_count += 1;
-                blocks.push(&tris[..lanes]) as u32
+                block::push(&mut words, &tris[..lanes]) as u32
             };
             let first = items.len() as u32;
             items.extend(mine.iter().filter(|&&i| tri(i).is_none()));
@@ -178,10 +181,11 @@ impl WideBvh {
                 lanes: lanes as u32,
             });
         }
+        let blocks = BlockStore::from_packed(words);
         let small =
             (bounds.len() <= SMALL && block_count == 0).then(|| Box::new(Bvh2::build(bounds)));
         Self {
-            nodes: c.nodes,
+            nodes: Pages::from_vec(c.nodes),
             leaves,
             items,
             blocks,

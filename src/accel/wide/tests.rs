@@ -1,6 +1,6 @@
 //! The wide BVH against brute force, and its AVX2 lanes against the portable ones.
 
-use super::block::{Block, BlockStore, block_hits};
+use super::block::{self, Block, BlockStore, block_hits};
 use super::*;
 use crate::geometry::{Mesh, intersect_triangle};
 use crate::math::Rng;
@@ -139,6 +139,30 @@ fn triangle_bvh_finds_the_scalar_hits_bit_for_bit() {
     }
 }
 
+/// A tree large enough for its triangle blocks to go on a mapping of their own (2 MiB or
+/// more, see `pages.rs`) reads them there as from the heap.
+#[test]
+fn a_tree_on_huge_pages_finds_the_scalar_hits() {
+    let tris = soup(11, 56_000);
+    let mesh = soup_mesh(&tris);
+    let bvh = TriangleBvh::build(&tris).unwrap();
+    #[cfg(target_os = "linux")]
+    assert!(bvh.huge_pages(), "{} B of blocks", bvh.block_bytes());
+    let rays = rays(12, 200);
+    let mut hits = vec![Hit::MISS; rays.len()];
+    bvh.closest_batch(&rays, &mut hits, TraceOptions::default());
+    let mut hit = 0;
+    for (k, r) in rays.iter().enumerate() {
+        let want = brute(&mesh, r);
+        hit += (want.prim != u32::MAX) as usize;
+        assert_eq!(want.t.to_bits(), hits[k].t.to_bits(), "ray {k}");
+        if want.prim != hits[k].prim {
+            assert_eq!(tris[want.prim as usize], tris[hits[k].prim as usize]);
+        }
+    }
+    assert!(hit > rays.len() / 4, "the rays should hit: {hit}");
+}
+
 /// Triangles and rays that stress the scalar test's edge cases: shared edges and
 /// vertices hit exactly, rays in the triangle's plane, tiny and huge triangles, and
 /// unused lanes.
@@ -166,17 +190,18 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
     // Blocks of every size from 1 to 8, packed one after another as the trees store them
     // (so a block's masked rows sit between other blocks' words and ids).
     let mut sizes = Vec::new();
-    let mut store = BlockStore::default();
+    let mut words = Vec::new();
     let mut at = 0;
     while at < tris.len() {
         let n = (sizes.len() % 8 + 1).min(tris.len() - at);
         let tris: Vec<_> = (at..at + n)
             .map(|i| (i as u32, BlockTriangle::from_corners(tris[i])))
             .collect();
-        assert_eq!(store.push(&tris), at);
+        assert_eq!(block::push(&mut words, &tris), at);
         sizes.push((at, n));
         at += n;
     }
+    let store = BlockStore::from_packed(words);
     assert!(sizes.iter().filter(|s| s.1 == 1).count() > 5);
     for &(at, n) in &sizes {
         let chunk = &tris[at..at + n];
@@ -754,7 +779,7 @@ fn triangle_bvh_leaves_are_packed_blocks_named_in_their_references() {
     let bvh = TriangleBvh::build(&tris).unwrap();
     let mut cover = vec![0u32; tris.len()];
     let mut leaves = 0;
-    for n in &bvh.nodes {
+    for n in bvh.nodes.iter() {
         for &c in &n.child {
             if c == EMPTY_SLOT || c & LEAF_BIT == 0 {
                 continue;

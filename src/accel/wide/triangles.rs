@@ -14,6 +14,7 @@ use super::block::{Block, BlockStore, BlockTriangle, WORDS, block_hits, pack};
 use super::lanes::{Lanes, Portable};
 use super::order::{Answer, Scratch, sorting_pays};
 use super::packet::{PACKET, PacketRays, packet_bounds};
+use super::pages::Pages;
 use super::plan::Planner;
 use super::traverse::{
     AnyStack, AnyStep, AnyWalk, ClosestWalk, RayLanes, Stack, any_core, closest_core, new_stack,
@@ -192,7 +193,7 @@ pub const CHUNK: usize = 1024;
 /// A wide BVH over triangles, with their data in its leaves.
 #[derive(Debug)]
 pub struct TriangleBvh {
-    pub(super) nodes: Vec<Node8>,
+    pub(super) nodes: Pages<Node8>,
     blocks: BlockStore,
     leaves: usize,
     /// Each leaf's padded box, for the packets' per-ray test; made on first use from the
@@ -262,7 +263,7 @@ impl TriangleBvh {
             .filter(|b| b.is_finite())
             .fold(Aabb::EMPTY, |a, b| a.union(*b));
         Ok(Self {
-            nodes: c.nodes,
+            nodes: Pages::from_vec(c.nodes),
             blocks,
             leaves: leaves.len(),
             leaf_bounds: OnceLock::new(),
@@ -329,6 +330,13 @@ impl TriangleBvh {
 
     pub fn triangle_count(&self) -> usize {
         self.triangles
+    }
+
+    /// Whether the nodes or the triangle blocks lie on a mapping advised to use 2 MiB
+    /// pages (arrays of 2 MiB or more, on Linux: see `pages.rs`); whether the kernel
+    /// grants such pages is its choice.
+    pub fn huge_pages(&self) -> bool {
+        self.nodes.is_mapped() || self.blocks.is_mapped()
     }
 
     /// Which lanes the SIMD kernels use on this CPU.

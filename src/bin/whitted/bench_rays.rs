@@ -115,7 +115,7 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     let bytes = bvh.memory_bytes();
     let leaves = bvh.leaf_count().max(1) as f64;
     println!(
-        "bvh build {threads} threads: {:.1} ms (median of 3); {} nodes of 224 B, {} leaves of {:.2} triangles ({:.0} B packed): {:.1} MB, {:.1} B/triangle; lanes {}",
+        "bvh build {threads} threads: {:.1} ms (median of 3); {} nodes of 224 B, {} leaves of {:.2} triangles ({:.0} B packed): {:.1} MB, {:.1} B/triangle; lanes {}; pages {}",
         median(&mut builds).as_secs_f64() * 1e3,
         bvh.node_count(),
         bvh.leaf_count(),
@@ -127,6 +127,11 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
             "portable"
         } else {
             bvh.lanes_name()
+        },
+        if bvh.huge_pages() {
+            "2 MiB (advised)"
+        } else {
+            "default"
         },
     );
 
