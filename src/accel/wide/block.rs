@@ -86,23 +86,18 @@ impl BlockStore {
         &mut self.words[..end]
     }
 
-    /// The block of `n` triangles starting at triangle `first`.
+    /// The words as a slice, taken once per walk: reading [`Pages`] checks its mapping
+    /// each time, which at every leaf cost 3% more instructions.
     #[inline(always)]
-    pub fn block(&self, first: usize, n: usize) -> Block<'_> {
-        Block {
-            words: &self.words[WORDS * first..WORDS * (first + n) + PAD],
-            n,
-        }
+    pub fn view(&self) -> Blocks<'_> {
+        Blocks { words: &self.words }
     }
 
     /// The address of the block starting at triangle `first`, for prefetching: computed
     /// without a bounds check, as the prefetch reads nothing (any `first` is harmless).
     #[inline(always)]
     pub fn address(&self, first: usize) -> *const i8 {
-        self.words
-            .as_ptr()
-            .cast::<i8>()
-            .wrapping_add(4 * WORDS * first)
+        self.words.address(WORDS.wrapping_mul(first))
     }
 
     /// Triangles held.
@@ -117,6 +112,23 @@ impl BlockStore {
     /// Whether the words lie on huge pages ([`Pages::is_mapped`]).
     pub fn is_mapped(&self) -> bool {
         self.words.is_mapped()
+    }
+}
+
+/// A [`BlockStore`]'s words, borrowed for a walk ([`BlockStore::view`]).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Blocks<'a> {
+    words: &'a [u32],
+}
+
+impl<'a> Blocks<'a> {
+    /// The block of `n` triangles starting at triangle `first`.
+    #[inline(always)]
+    pub fn block(self, first: usize, n: usize) -> Block<'a> {
+        Block {
+            words: &self.words[WORDS * first..WORDS * (first + n) + PAD],
+            n,
+        }
     }
 }
 

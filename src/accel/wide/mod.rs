@@ -264,7 +264,7 @@ impl WideBvh {
             return Closest { t: t_max, triangle };
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, 0.0);
-        let (items, leaves, blocks) = (&self.items, &self.leaves, &self.blocks);
+        let (items, leaves, blocks) = (&self.items, &self.leaves, self.blocks.view());
         closest_core::<false, _, _, _>(
             l,
             &self.nodes,
@@ -355,7 +355,7 @@ impl WideBvh {
             return false;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, 0.0);
-        let (items, leaves, blocks) = (&self.items, &self.leaves, &self.blocks);
+        let (items, leaves, blocks) = (&self.items, &self.leaves, self.blocks.view());
         any_core::<false, _, _, _>(
             l,
             &self.nodes,

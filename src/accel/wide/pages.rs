@@ -31,6 +31,9 @@ pub(super) const HUGE: usize = 2 << 20;
 /// them (see the module docs); it reads and writes as a slice.
 pub(super) struct Pages<T> {
     store: Store<T>,
+    /// The address of the first item, for [`Pages::address`]: reading the slice checks
+    /// the mapping's cast every time, too dear for the walks' prefetches.
+    base: usize,
 }
 
 enum Store<T> {
@@ -47,25 +50,33 @@ enum Store<T> {
 impl<T: FromBytes + IntoBytes + KnownLayout + Immutable + Copy> Pages<T> {
     /// `len` zeros (an anonymous mapping comes zeroed, so a large array costs no pass).
     pub fn zeroed(len: usize) -> Self {
-        Self::mapped(len)
-            .map(|store| Self { store })
-            .unwrap_or_else(|| Self {
-                store: Store::Heap(vec![T::new_zeroed(); len]),
-            })
+        let store = Self::mapped(len).unwrap_or_else(|| Store::Heap(vec![T::new_zeroed(); len]));
+        Self::new(store)
     }
 
     /// The items of `v` (copied onto huge pages when it is large).
     pub fn from_vec(v: Vec<T>) -> Self {
         match Self::mapped(v.len()) {
             Some(store) => {
-                let mut p = Self { store };
+                let mut p = Self::new(store);
                 p.copy_from_slice(&v);
                 p
             }
-            None => Self {
-                store: Store::Heap(v),
-            },
+            None => Self::new(Store::Heap(v)),
         }
+    }
+
+    fn new(store: Store<T>) -> Self {
+        let mut p = Self { store, base: 0 };
+        p.base = p.as_ptr() as usize;
+        p
+    }
+
+    /// The address of item `i`, for a prefetch: computed without reading the slice or a
+    /// bounds check (nothing is read through it; any `i` is harmless).
+    #[inline(always)]
+    pub fn address(&self, i: usize) -> *const i8 {
+        (self.base as *const i8).wrapping_add(i.wrapping_mul(size_of::<T>()))
     }
 
     /// Whether the array lies on a mapping of its own, advised to use huge pages (whether
@@ -172,6 +183,13 @@ mod tests {
         assert_eq!(&p[..], &v[..]);
         let q = p.clone();
         assert_eq!(&q[..], &v[..]);
+        // The prefetch address is the item's, in the copy as in the original.
+        for i in [0, 1, n / 2, n - 1] {
+            assert_eq!(p.address(i), (&p[i] as *const u32).cast::<i8>());
+            assert_eq!(q.address(i), (&q[i] as *const u32).cast::<i8>());
+        }
+        let h = Pages::from_vec(vec![5u32; 9]);
+        assert_eq!(h.address(8), (&h[8] as *const u32).cast::<i8>());
 
         let mut z = Pages::<u32>::zeroed(n);
         assert!(z.iter().all(|&w| w == 0));

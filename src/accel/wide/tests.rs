@@ -206,7 +206,7 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
     for &(at, n) in &sizes {
         let chunk = &tris[at..at + n];
         let first = at as u32;
-        let block = store.block(at, n);
+        let block = store.view().block(at, n);
         for k in 0..200 {
             let target = chunk[k % chunk.len()];
             let w = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
@@ -547,7 +547,7 @@ fn packets_find_the_single_ray_hits_with_less_node_work() {
     bvh.any_batch(&rays, &mut any, packets);
     let (mut hits, mut single) = (0, TraversalStats::default());
     for (k, r) in rays.iter().enumerate() {
-        let one = bvh.closest_one(Portable, r, &mut single);
+        let one = bvh.closest_one(Portable, bvh.view(), r, &mut single);
         assert_eq!(one.prim, packed[k].prim, "ray {k}");
         assert_eq!(any[k], one.prim != u32::MAX, "ray {k}");
         hits += (one.prim != u32::MAX) as usize;
@@ -675,7 +675,7 @@ fn assert_every_walk_gives_the_single_ray_hits(
     let mut unused = TraversalStats::default();
     let want: Vec<Hit> = rays
         .iter()
-        .map(|r| bvh.closest_one(Portable, r, &mut unused))
+        .map(|r| bvh.closest_one(Portable, bvh.view(), r, &mut unused))
         .collect();
     for (opts, hits, any) in every_walk(bvh, rays) {
         for k in 0..rays.len() {

@@ -10,7 +10,7 @@
 //! bits, hence [`MAX_TRIANGLES`]; the empty slot `u32::MAX` would read as `n = 8` at
 //! `first = 2^28 − 1`, which no block reaches below that count.
 
-use super::block::{Block, BlockStore, BlockTriangle, WORDS, block_hits, pack};
+use super::block::{Block, BlockStore, BlockTriangle, Blocks, WORDS, block_hits, pack};
 use super::lanes::{Lanes, Portable};
 use super::order::{Answer, Scratch, sorting_pays};
 use super::packet::{PACKET, PacketRays, packet_bounds};
@@ -167,6 +167,22 @@ pub(super) fn leaf_block(leaf: u32) -> (usize, usize) {
     )
 }
 
+/// The tree's arrays as slices, taken once a chunk: reading a [`Pages`] checks its
+/// mapping each time, which at every ray and leaf cost 3% more instructions.
+#[derive(Clone, Copy)]
+pub(super) struct View<'a> {
+    nodes: &'a [Node8],
+    blocks: Blocks<'a>,
+}
+
+/// The block a leaf reference (without its `LEAF_BIT`) names, in `blocks` (taken once
+/// per walk, see [`BlockStore::view`]).
+#[inline(always)]
+fn in_blocks(blocks: Blocks<'_>, leaf: u32) -> Block<'_> {
+    let (first, n) = leaf_block(leaf);
+    blocks.block(first, n)
+}
+
 /// How a batch's rays are walked through the tree (the hits are the same every way).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Tracing {
@@ -296,11 +312,13 @@ impl TriangleBvh {
             .get_or_init(|| LeafBounds::new(&self.nodes, self.blocks.triangles()))
     }
 
-    /// The block a leaf reference (without its `LEAF_BIT`) names.
+    /// The arrays, for the walks of one chunk.
     #[inline(always)]
-    fn block(&self, leaf: u32) -> Block<'_> {
-        let (first, n) = leaf_block(leaf);
-        self.blocks.block(first, n)
+    pub(super) fn view(&self) -> View<'_> {
+        View {
+            nodes: &self.nodes,
+            blocks: self.blocks.view(),
+        }
     }
 
     /// Where the block of a leaf reference (without its `LEAF_BIT`) starts, for the
@@ -508,6 +526,7 @@ impl TriangleBvh {
         opts: TraceOptions,
     ) -> (TraversalStats, TraversalStats) {
         let (mut c, mut a) = (TraversalStats::default(), TraversalStats::default());
+        let v = self.view();
         let mut hits = [Hit::MISS; PACKET];
         let mut any = [false; PACKET];
         for rays in rays.chunks(CHUNK) {
@@ -515,14 +534,14 @@ impl TriangleBvh {
             let packets = self.tracing(rays, opts.tracing) == Tracing::Packets;
             for rays in rays.chunks(PACKET) {
                 let n = rays.len();
-                if !(packets && self.closest_packet(Portable, rays, &mut hits[..n], &mut c)) {
+                if !(packets && self.closest_packet(Portable, v, rays, &mut hits[..n], &mut c)) {
                     for ray in rays {
-                        self.closest_one(Portable, ray, &mut c);
+                        self.closest_one(Portable, v, ray, &mut c);
                     }
                 }
-                if !(packets && self.any_packet(Portable, rays, &mut any[..n], &mut a)) {
+                if !(packets && self.any_packet(Portable, v, rays, &mut any[..n], &mut a)) {
                     for ray in rays {
-                        self.any_one(Portable, ray, &mut a);
+                        self.any_one(Portable, v, ray, &mut a);
                     }
                 }
             }
@@ -548,13 +567,14 @@ impl TriangleBvh {
         opts: TraceOptions,
     ) {
         let mut unused = TraversalStats::default();
+        let v = self.view();
         match self.tracing(rays, opts.tracing) {
-            Tracing::Stream => self.closest_stream(l, rays, out),
+            Tracing::Stream => self.closest_stream(l, v, rays, out),
             Tracing::Packets => {
                 for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
-                    if !self.closest_packet(l, rays, out, &mut unused) {
+                    if !self.closest_packet(l, v, rays, out, &mut unused) {
                         for (ray, o) in rays.iter().zip(out.iter_mut()) {
-                            *o = self.closest_one(l, ray, &mut unused);
+                            *o = self.closest_one(l, v, ray, &mut unused);
                         }
                     }
                 }
@@ -562,7 +582,7 @@ impl TriangleBvh {
             // (`tracing` has decided `Auto`.)
             Tracing::Single | Tracing::Auto => {
                 for (ray, o) in rays.iter().zip(out.iter_mut()) {
-                    *o = self.closest_one(l, ray, &mut unused);
+                    *o = self.closest_one(l, v, ray, &mut unused);
                 }
             }
         }
@@ -577,13 +597,14 @@ impl TriangleBvh {
         opts: TraceOptions,
     ) {
         let mut unused = TraversalStats::default();
+        let v = self.view();
         match self.tracing(rays, opts.tracing) {
-            Tracing::Stream => self.any_stream(l, rays, out),
+            Tracing::Stream => self.any_stream(l, v, rays, out),
             Tracing::Packets => {
                 for (rays, out) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
-                    if !self.any_packet(l, rays, out, &mut unused) {
+                    if !self.any_packet(l, v, rays, out, &mut unused) {
                         for (ray, o) in rays.iter().zip(out.iter_mut()) {
-                            *o = self.any_one(l, ray, &mut unused);
+                            *o = self.any_one(l, v, ray, &mut unused);
                         }
                     }
                 }
@@ -591,7 +612,7 @@ impl TriangleBvh {
             // (`tracing` has decided `Auto`.)
             Tracing::Single | Tracing::Auto => {
                 for (ray, o) in rays.iter().zip(out.iter_mut()) {
-                    *o = self.any_one(l, ray, &mut unused);
+                    *o = self.any_one(l, v, ray, &mut unused);
                 }
             }
         }
@@ -630,7 +651,7 @@ impl TriangleBvh {
     /// instead of queueing one after another. Each ray's walk and hit are those of
     /// [`Self::closest_one`].
     #[inline(always)]
-    fn closest_stream<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [Hit]) {
+    fn closest_stream<L: Lanes>(&self, l: L, v: View<'_>, rays: &[TriangleRay], out: &mut [Hit]) {
         out.fill(Hit::MISS);
         if self.leaves == 0 {
             return;
@@ -644,6 +665,7 @@ impl TriangleBvh {
             *slot = self.start(l, rays, &mut next, Hit::MISS, |t| walk.restart(t));
         }
         let mut visited = 0u64;
+        let blocks = v.blocks;
         let mut live = slots.iter().filter(|s| s.is_some()).count();
         while live > 0 {
             for (slot, walk) in slots.iter_mut().zip(&mut walks) {
@@ -651,11 +673,11 @@ impl TriangleBvh {
                 let hit = &mut s.state;
                 let more = walk.step::<true, _, _>(
                     l,
-                    &self.nodes,
+                    v.nodes,
                     &s.ray,
                     &mut visited,
                     &mut |leaf, t_max| {
-                        let b = self.block(leaf);
+                        let b = in_blocks(blocks, leaf);
                         let h = block_hits(l, b, &s.ray, *t_max);
                         let mut mask = h.mask;
                         while mask != 0 {
@@ -683,7 +705,7 @@ impl TriangleBvh {
 
     /// Any-hit answers of `rays`, [`STREAM`] at a time in turn, as [`Self::closest_stream`].
     #[inline(always)]
-    fn any_stream<L: Lanes>(&self, l: L, rays: &[TriangleRay], out: &mut [bool]) {
+    fn any_stream<L: Lanes>(&self, l: L, v: View<'_>, rays: &[TriangleRay], out: &mut [bool]) {
         out.fill(false);
         if self.leaves == 0 {
             return;
@@ -696,6 +718,7 @@ impl TriangleBvh {
             *slot = self.start(l, rays, &mut next, (), |t| walk.restart(t));
         }
         let mut visited = 0u64;
+        let blocks = v.blocks;
         let mut live = slots.iter().filter(|s| s.is_some()).count();
         while live > 0 {
             for (slot, walk) in slots.iter_mut().zip(&mut walks) {
@@ -703,10 +726,10 @@ impl TriangleBvh {
                 let t_max = walk.t_max;
                 let step = walk.step::<true, _, _>(
                     l,
-                    &self.nodes,
+                    v.nodes,
                     &s.ray,
                     &mut visited,
-                    &mut |leaf| block_hits(l, self.block(leaf), &s.ray, t_max).mask != 0,
+                    &mut |leaf| block_hits(l, in_blocks(blocks, leaf), &s.ray, t_max).mask != 0,
                     |leaf| self.leaf_address(leaf),
                 );
                 if step != AnyStep::More {
@@ -751,6 +774,7 @@ impl TriangleBvh {
     fn closest_packet<L: Lanes>(
         &self,
         l: L,
+        v: View<'_>,
         rays: &[TriangleRay],
         out: &mut [Hit],
         stats: &mut TraversalStats,
@@ -768,18 +792,19 @@ impl TriangleBvh {
         }
         let mut packet_max = t_max[..n].iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
         let bounds = self.leaf_bounds();
+        let blocks = v.blocks;
         let tests = &mut stats.primitive_tests;
         // Prefetching: the next node or leaf arrives while the packet's rays test this
         // leaf (bunny_sub4 camera rays 3-9% faster closest hits; single rays 2-8%).
         closest_core::<true, _, _, _>(
             l,
-            &self.nodes,
+            v.nodes,
             &p,
             &mut packet_max,
             &mut stats.nodes,
             #[inline(always)]
             |leaf, pm| {
-                let (b, lb) = (self.block(leaf), bounds.of(leaf));
+                let (b, lb) = (in_blocks(blocks, leaf), bounds.of(leaf));
                 let mut enter = pr.enter(l, lb, &t_max);
                 while enter != 0 {
                     let k = enter.trailing_zeros() as usize;
@@ -813,6 +838,7 @@ impl TriangleBvh {
     fn any_packet<L: Lanes>(
         &self,
         l: L,
+        v: View<'_>,
         rays: &[TriangleRay],
         out: &mut [bool],
         stats: &mut TraversalStats,
@@ -831,16 +857,17 @@ impl TriangleBvh {
         let packet_max = rays.iter().fold(f32::NEG_INFINITY, |a, r| a.max(r.t_max));
         let mut left = n;
         let bounds = self.leaf_bounds();
+        let blocks = v.blocks;
         let tests = &mut stats.primitive_tests;
         any_core::<true, _, _, _>(
             l,
-            &self.nodes,
+            v.nodes,
             &p,
             packet_max,
             &mut stats.nodes,
             #[inline(always)]
             |leaf| {
-                let (b, lb) = (self.block(leaf), bounds.of(leaf));
+                let (b, lb) = (in_blocks(blocks, leaf), bounds.of(leaf));
                 let mut enter = pr.enter(l, lb, &t_max);
                 while enter != 0 {
                     let k = enter.trailing_zeros() as usize;
@@ -888,6 +915,7 @@ impl TriangleBvh {
     pub(super) fn closest_one<L: Lanes>(
         &self,
         l: L,
+        v: View<'_>,
         ray: &TriangleRay,
         stats: &mut TraversalStats,
     ) -> Hit {
@@ -896,18 +924,19 @@ impl TriangleBvh {
             return best;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
+        let blocks = v.blocks;
         let mut t_max = ray.t_max;
         let tests = &mut stats.primitive_tests;
         closest_core::<true, _, _, _>(
             l,
-            &self.nodes,
+            v.nodes,
             &r,
             &mut t_max,
             &mut stats.nodes,
             #[inline(always)]
             |leaf, t_max| {
                 *tests += 1;
-                let b = self.block(leaf);
+                let b = in_blocks(blocks, leaf);
                 let h = block_hits(l, b, &r, *t_max);
                 let (mut mask, t) = (h.mask, h.t);
                 while mask != 0 {
@@ -928,22 +957,29 @@ impl TriangleBvh {
     }
 
     #[inline(always)]
-    fn any_one<L: Lanes>(&self, l: L, ray: &TriangleRay, stats: &mut TraversalStats) -> bool {
+    fn any_one<L: Lanes>(
+        &self,
+        l: L,
+        v: View<'_>,
+        ray: &TriangleRay,
+        stats: &mut TraversalStats,
+    ) -> bool {
         if self.leaves == 0 || !ray.traceable() {
             return false;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, ray.t_min);
+        let blocks = v.blocks;
         let tests = &mut stats.primitive_tests;
         any_core::<true, _, _, _>(
             l,
-            &self.nodes,
+            v.nodes,
             &r,
             ray.t_max,
             &mut stats.nodes,
             #[inline(always)]
             |leaf| {
                 *tests += 1;
-                block_hits(l, self.block(leaf), &r, ray.t_max).mask != 0
+                block_hits(l, in_blocks(blocks, leaf), &r, ray.t_max).mask != 0
             },
             |leaf| self.leaf_address(leaf),
         )
