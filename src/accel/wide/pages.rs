@@ -3,7 +3,7 @@
 //!
 //! A walk jumps between nodes and blocks spread over the whole tree, so with 4 KiB pages
 //! nearly every step of a ray on a large mesh also misses the TLB: the 940k-triangle
-//! bunny's 43 MB tree spans 11,000 pages, while the CPU's TLBs hold one or two thousand.
+//! bunny's 43 MB tree spans 10,500 pages, while the CPU's TLBs hold one or two thousand.
 //! In a virtual machine each of those misses walks two page tables. On 2 MiB pages the
 //! same tree takes 22 entries.
 //!

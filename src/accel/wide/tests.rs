@@ -96,6 +96,15 @@ fn brute(mesh: &Mesh, r: &TriangleRay) -> Hit {
     best
 }
 
+/// The block kernel is the scalar test: `got` has `want`'s t to the bit; only which of
+/// two exact duplicates wins may differ.
+fn assert_is_the_scalar_hit(tris: &[[Vec3; 3]], want: Hit, got: Hit, what: &str) {
+    assert_eq!(want.t.to_bits(), got.t.to_bits(), "{what}");
+    if want.prim != got.prim {
+        assert_eq!(tris[want.prim as usize], tris[got.prim as usize], "{what}");
+    }
+}
+
 #[test]
 fn triangle_bvh_finds_the_scalar_hits_bit_for_bit() {
     for (seed, n) in [(1u64, 1usize), (2, 7), (3, 9), (4, 300), (5, 3000)] {
@@ -115,12 +124,7 @@ fn triangle_bvh_finds_the_scalar_hits_bit_for_bit() {
         for (k, r) in rays.iter().enumerate() {
             let want = brute(&mesh, r);
             hit += (want.prim != u32::MAX) as usize;
-            // The block kernel is the scalar test: the same t to the bit; only which of
-            // two exact duplicates wins may differ.
-            assert_eq!(want.t.to_bits(), hits[k].t.to_bits(), "seed {seed} ray {k}");
-            if want.prim != hits[k].prim {
-                assert_eq!(tris[want.prim as usize], tris[hits[k].prim as usize]);
-            }
+            assert_is_the_scalar_hit(&tris, want, hits[k], &format!("seed {seed} ray {k}"));
             assert_eq!(
                 any[k],
                 want.prim != u32::MAX,
@@ -155,10 +159,7 @@ fn a_tree_on_huge_pages_finds_the_scalar_hits() {
     for (k, r) in rays.iter().enumerate() {
         let want = brute(&mesh, r);
         hit += (want.prim != u32::MAX) as usize;
-        assert_eq!(want.t.to_bits(), hits[k].t.to_bits(), "ray {k}");
-        if want.prim != hits[k].prim {
-            assert_eq!(tris[want.prim as usize], tris[hits[k].prim as usize]);
-        }
+        assert_is_the_scalar_hit(&tris, want, hits[k], &format!("ray {k}"));
     }
     assert!(hit > rays.len() / 4, "the rays should hit: {hit}");
 }
