@@ -591,39 +591,46 @@ fn cuboid_ray_in_face_plane_misses() {
     assert_eq!(b.intersect(&ray, f32::INFINITY), None);
 }
 
-/// Rays with a NaN or an infinity in their origin or direction (a degenerate normal
-/// upstream can make one) must not break an accelerator: no panic, and rays that are NaN
-/// through and through hit nothing. (With one NaN component, some shapes still find a
-/// `t` from the others, and the accelerators that skip such rays then differ from
-/// `none`: garbage in, no crash out.)
+/// Rays with a NaN or an infinity in their origin, direction or time (a degenerate normal
+/// upstream can make one) hit nothing in a scene, whatever the accelerator (some shapes
+/// would still find a `t` from the other components, and then the answer depended on
+/// the accelerator), and they break no accelerator that is asked directly.
 #[test]
-fn non_finite_rays_are_harmless_with_every_accelerator() {
+fn non_finite_rays_hit_nothing_with_every_accelerator() {
     let nan = f32::NAN;
     let inf = f32::INFINITY;
-    let rays = [
-        (Vec3::splat(nan), Vec3::X, true),
-        (Vec3::ZERO, Vec3::new(nan, 0.0, 1.0), false),
-        (Vec3::ZERO, Vec3::splat(nan), true),
-        (Vec3::new(inf, 0.0, 0.0), Vec3::X, false),
-        (Vec3::new(-inf, 0.1, 0.2), Vec3::X, false),
-        (Vec3::ZERO, Vec3::new(inf, 0.0, 0.0), false),
+    let mut rays = vec![
+        Ray::new(Vec3::splat(nan), Vec3::X),
+        Ray::new(Vec3::ZERO, Vec3::new(nan, 0.0, 1.0)),
+        Ray::new(Vec3::ZERO, Vec3::splat(nan)),
+        Ray::new(Vec3::new(inf, 0.0, 0.0), Vec3::X),
+        Ray::new(Vec3::new(-inf, 0.1, 0.2), Vec3::X),
+        Ray::new(Vec3::ZERO, Vec3::new(inf, 0.0, 0.0)),
+        Ray::new(Vec3::new(0.1, nan, 0.0), Vec3::Z),
     ];
+    rays.push(Ray {
+        time: nan,
+        ..Ray::new(Vec3::ZERO, Vec3::Z)
+    });
     for seed in 0..60u64 {
         let (desc, _) = random_scene(seed);
         let reference = Scene::build(desc).expect("random scene builds");
         for kind in AccelKind::ALL {
             let scene = reference.clone().with_accel(kind);
-            for (origin, dir, is_nan) in rays {
-                let ray = Ray::new(origin, dir);
+            for ray in &rays {
                 let mut s = TraversalStats::default();
-                let hit = scene.intersect(&ray, f32::INFINITY, &mut s);
-                let blocked = scene.occluded(&ray, 1e9, &mut s);
-                if is_nan {
-                    assert!(
-                        hit.is_none() && !blocked,
-                        "seed {seed}, {kind}, {ray:?}: {hit:?}"
-                    );
-                }
+                let hit = scene.intersect(ray, f32::INFINITY, &mut s);
+                let blocked = scene.occluded(ray, 1e9, &mut s);
+                assert!(
+                    hit.is_none() && !blocked,
+                    "seed {seed}, {kind}, {ray:?}: {hit:?}"
+                );
+                // The accelerator itself, asked without the scene's check: no panic.
+                let c = scene
+                    .accel()
+                    .closest(ray, f32::INFINITY, &mut s, |_, _| None);
+                assert!(c.triangle.is_none(), "seed {seed}, {kind}, {ray:?}");
+                assert!(!scene.accel().any(ray, 1e9, &mut s, |_, _| false));
             }
         }
     }

@@ -26,4 +26,13 @@ impl Ray {
     pub fn at(&self, t: f32) -> Vec3 {
         self.origin + self.dir * t
     }
+
+    /// Whether origin, direction and time are all finite. Other rays hit nothing: a NaN
+    /// or an infinity makes every shape's test and every box test meaningless, and some
+    /// tests would still report a `t` while others would not, so that which object such
+    /// a ray "hits" would depend on the accelerator.
+    #[inline]
+    pub fn is_finite(&self) -> bool {
+        self.origin.is_finite() && self.dir.is_finite() && self.time.is_finite()
+    }
 }

@@ -521,7 +521,8 @@ impl Scene {
         self.bounds
     }
 
-    /// The closest hit with `0 < t < t_max`.
+    /// The closest hit with `0 < t < t_max`; none for a ray that is not finite
+    /// ([`Ray::is_finite`]), whatever the accelerator.
     #[inline]
     pub fn intersect(
         &self,
@@ -529,6 +530,9 @@ impl Scene {
         t_max: f32,
         stats: &mut TraversalStats,
     ) -> Option<SurfaceInteraction> {
+        if !ray.is_finite() {
+            return None;
+        }
         let mut best = None;
         let prims = &self.primitives;
         let c = if self.moving.is_empty() {
@@ -613,9 +617,13 @@ impl Scene {
         p.shape.intersect(&local, t_max)
     }
 
-    /// Whether anything lies on the ray with `0 < t < t_max`.
+    /// Whether anything lies on the ray with `0 < t < t_max`; nothing does on a ray that
+    /// is not finite ([`Ray::is_finite`]).
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats) -> bool {
+        if !ray.is_finite() {
+            return false;
+        }
         let prims = &self.primitives;
         for p in &prims[self.items..] {
             stats.primitive_tests += 1;

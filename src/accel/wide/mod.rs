@@ -260,7 +260,10 @@ impl WideBvh {
         F: FnMut(u32, f32) -> Option<f32>,
     {
         let mut triangle = None;
-        if self.leaves.is_empty() || !finite(ray) {
+        // Not only a miss by definition (`Ray::is_finite`): a NaN in the slab test (from
+        // a NaN, or `inf − inf` or `inf · 0`) would let the ray into every child, even a
+        // node's empty slots, whose references index past the leaves.
+        if self.leaves.is_empty() || !ray.is_finite() {
             return Closest { t: t_max, triangle };
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, 0.0);
@@ -351,7 +354,7 @@ impl WideBvh {
     where
         F: FnMut(u32, f32) -> bool,
     {
-        if self.leaves.is_empty() || !finite(ray) {
+        if self.leaves.is_empty() || !ray.is_finite() {
             return false;
         }
         let r = RayLanes::new(l, ray.origin, ray.dir, 0.0);
@@ -412,14 +415,6 @@ impl WideBvh {
     {
         self.any_with(Portable, ray, t_max, stats, test)
     }
-}
-
-/// Whether `ray` can hit anything: a NaN in the slab test (from a NaN, or from
-/// `inf − inf` or `inf · 0` with an infinite origin or direction) would let it into
-/// every child, even the empty slots of a node. Other rays miss.
-#[inline(always)]
-fn finite(ray: &Ray) -> bool {
-    ray.origin.is_finite() && ray.dir.is_finite()
 }
 
 /// A direction component this small is replaced by ±this before taking its reciprocal:
