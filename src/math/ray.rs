@@ -33,6 +33,9 @@ impl Ray {
     /// a ray "hits" would depend on the accelerator.
     #[inline]
     pub fn is_finite(&self) -> bool {
-        self.origin.is_finite() && self.dir.is_finite() && self.time.is_finite()
+        // `x · 0` is ±0 for a finite `x` and NaN for an infinity or a NaN, so one sum
+        // tests all seven numbers, with no branch for each.
+        let z = self.origin * 0.0 + self.dir * 0.0;
+        z.x + z.y + z.z + self.time * 0.0 == 0.0
     }
 }

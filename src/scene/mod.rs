@@ -530,9 +530,6 @@ impl Scene {
         t_max: f32,
         stats: &mut TraversalStats,
     ) -> Option<SurfaceInteraction> {
-        if !ray.is_finite() {
-            return None;
-        }
         let mut best = None;
         let prims = &self.primitives;
         let c = if self.moving.is_empty() {
@@ -571,6 +568,11 @@ impl Scene {
             }
         }
         let (i, hit) = best?;
+        // Checked once something was hit, off the way to the first test: before the
+        // walk, the check made the default scene's render 3.5% slower.
+        if !ray.is_finite() {
+            return None;
+        }
         let k = i as usize;
         if (self.moving_start..self.items).contains(&k) {
             // The closest hit is a moving item: its placement at the ray's time, once.
@@ -621,9 +623,13 @@ impl Scene {
     /// is not finite ([`Ray::is_finite`]).
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats) -> bool {
-        if !ray.is_finite() {
-            return false;
-        }
+        // Checked only for a blocked ray, as in `intersect`.
+        self.blocks(ray, t_max, stats) && ray.is_finite()
+    }
+
+    /// [`Scene::occluded`] before the finiteness check.
+    #[inline]
+    fn blocks(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats) -> bool {
         let prims = &self.primitives;
         for p in &prims[self.items..] {
             stats.primitive_tests += 1;
