@@ -624,12 +624,12 @@ impl Scene {
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats) -> bool {
         // Checked only for a blocked ray, as in `intersect`.
-        self.blocks(ray, t_max, stats) && ray.is_finite()
+        self.finds_blocker(ray, t_max, stats) && ray.is_finite()
     }
 
     /// [`Scene::occluded`] before the finiteness check.
     #[inline]
-    fn blocks(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats) -> bool {
+    fn finds_blocker(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats) -> bool {
         let prims = &self.primitives;
         for p in &prims[self.items..] {
             stats.primitive_tests += 1;

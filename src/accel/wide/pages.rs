@@ -79,12 +79,6 @@ impl<T: FromBytes + IntoBytes + KnownLayout + Immutable + Copy> Pages<T> {
         (self.base as *const i8).wrapping_add(i.wrapping_mul(size_of::<T>()))
     }
 
-    /// Whether the array lies on a mapping of its own, advised to use huge pages (whether
-    /// the kernel grants them is up to it).
-    pub fn is_mapped(&self) -> bool {
-        !matches!(self.store, Store::Heap(_))
-    }
-
     /// A zeroed mapping for `len` items with its whole 2 MiB pages advised, if the array
     /// is large enough and the system grants the mapping.
     #[cfg(target_os = "linux")]
@@ -103,7 +97,7 @@ impl<T: FromBytes + IntoBytes + KnownLayout + Immutable + Copy> Pages<T> {
         let _ = map.advise_range(memmap2::Advice::HugePage, start, bytes / HUGE * HUGE);
         // The cast that every read makes, checked once here (2 MiB is aligned for any
         // `T` this holds).
-        <[T]>::ref_from_bytes(&map[start..start + bytes]).ok()?;
+        <[T]>::ref_from_bytes(&map[byte_range::<T>(start, len)]).ok()?;
         Some(Store::Mapped { map, start, len })
     }
 
@@ -111,6 +105,21 @@ impl<T: FromBytes + IntoBytes + KnownLayout + Immutable + Copy> Pages<T> {
     fn mapped(_len: usize) -> Option<Store<T>> {
         None
     }
+}
+
+impl<T> Pages<T> {
+    /// Whether the array lies on a mapping of its own, advised to use huge pages (whether
+    /// the kernel grants them is up to it).
+    pub fn is_mapped(&self) -> bool {
+        !matches!(self.store, Store::Heap(_))
+    }
+}
+
+/// Where `len` items from `start` lie in their mapping's bytes.
+#[cfg(target_os = "linux")]
+#[inline(always)]
+fn byte_range<T>(start: usize, len: usize) -> std::ops::Range<usize> {
+    start..start + len * size_of::<T>()
 }
 
 impl<T: FromBytes + IntoBytes + KnownLayout + Immutable> Deref for Pages<T> {
@@ -122,7 +131,7 @@ impl<T: FromBytes + IntoBytes + KnownLayout + Immutable> Deref for Pages<T> {
             Store::Heap(v) => v,
             #[cfg(target_os = "linux")]
             Store::Mapped { map, start, len } => {
-                let bytes = &map[*start..*start + len * size_of::<T>()];
+                let bytes = &map[byte_range::<T>(*start, *len)];
                 <[T]>::ref_from_bytes(bytes).expect("the cast was checked when mapped")
             }
         }
@@ -135,7 +144,7 @@ impl<T: FromBytes + IntoBytes + KnownLayout + Immutable> DerefMut for Pages<T> {
             Store::Heap(v) => v,
             #[cfg(target_os = "linux")]
             Store::Mapped { map, start, len } => {
-                let bytes = &mut map[*start..*start + *len * size_of::<T>()];
+                let bytes = &mut map[byte_range::<T>(*start, *len)];
                 <[T]>::mut_from_bytes(bytes).expect("the cast was checked when mapped")
             }
         }
@@ -152,7 +161,7 @@ impl<T: FromBytes + IntoBytes + KnownLayout + Immutable> fmt::Debug for Pages<T>
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Pages")
             .field("len", &self.len())
-            .field("mapped", &!matches!(self.store, Store::Heap(_)))
+            .field("mapped", &self.is_mapped())
             .finish()
     }
 }
