@@ -46,11 +46,11 @@ const PAD: usize = 8;
 /// (1 to 8) starting at triangle `first` takes the words `10·first .. 10·(first + n)`:
 /// nine rows of `n` floats (`v0 x, y, z`, `e1 x, y, z`, `e2 x, y, z`, as bits) and then
 /// the `n` ids (what the owner reports: an item or an input index), 40 bytes a triangle
-/// whatever the leaf's fill. The kernel reads a row with a masked load
-/// ([`Lanes::load_prefix`]), so the lanes past `n` are zero (zero edges: `det = 0`,
-/// never hit) and no id or next block's word is ever fed to a float operation. Eight
-/// zero words follow the last block, so that every row's eight-word window lies in the
-/// store. A large store lies on huge pages ([`Pages`]).
+/// whatever the leaf's fill. The kernel reads a row's eight-word window and clears the
+/// words past `n` as bits ([`Lanes::load_prefix`]), so the lanes past `n` are zero (zero
+/// edges: `det = 0`, never hit) and no id or next block's word is ever fed to a float
+/// operation. Eight zero words follow the last block, so that every row's eight-word
+/// window lies in the store. A large store lies on huge pages ([`Pages`]).
 #[derive(Clone, Debug)]
 pub(super) struct BlockStore {
     words: Pages<u32>,

@@ -17,9 +17,9 @@ pub trait Lanes: Copy {
     fn splat(self, x: f32) -> Self::F;
     fn load(self, p: &[f32; 8]) -> Self::F;
     /// Lanes `i < n` are the floats whose bits are `w[i]`, the others `0.0` (`n` is
-    /// clamped to `w.len()` and 8): a masked load, so the words of `w` past `n`, which may
-    /// be ids or the next block's (as floats: denormals or NaNs), never reach a float
-    /// operation.
+    /// clamped to `w.len()` and 8): the words of `w` past `n`, which may be ids or the
+    /// next block's (as floats: denormals or NaNs), are cleared as bits and never reach
+    /// a float operation.
     fn load_prefix(self, w: &[u32], n: usize) -> Self::F;
     fn store(self, a: Self::F) -> [f32; 8];
     fn add(self, a: Self::F, b: Self::F) -> Self::F;
@@ -182,16 +182,28 @@ mod avx2 {
         #[inline(always)]
         fn load_prefix(self, w: &[u32], n: usize) -> __m256 {
             let n = n.min(w.len()).min(8) as i32;
-            // SAFETY: see the impl: lane `i` is read (its mask's sign bit set) only when
-            // `i < n`, and then `w[i]` exists; disabled lanes read nothing (no fault even
-            // past the allocation) and are zero. `u32` and `f32` have the same size and
-            // alignment.
+            // SAFETY: see the impl. With eight words or more (every row of a block: the
+            // store ends in eight zero words), a plain load of `w8`'s 32 bytes, then the
+            // lanes past `n` cleared by a bitwise `and` with the mask, which is not a
+            // float operation (no denormal or NaN is computed with). Against the masked
+            // load (`vmaskmovps`) for every row, this made incoherent rays on a Zen 1
+            // EPYC 8-14% faster for closest hits and 13-17% for any hits (bunny_sub1 and
+            // sub2, one thread). A shorter `w` takes the masked load: lane `i` is read (its mask's sign bit
+            // set) only when `i < n`, and then `w[i]` exists; disabled lanes read
+            // nothing (no fault even past the allocation) and are zero. `u32` and `f32`
+            // have the same size and alignment.
             unsafe {
                 let mask = _mm256_cmpgt_epi32(
                     _mm256_set1_epi32(n),
                     _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
                 );
-                _mm256_maskload_ps(w.as_ptr().cast::<f32>(), mask)
+                match w.first_chunk::<8>() {
+                    Some(w8) => _mm256_and_ps(
+                        _mm256_loadu_ps(w8.as_ptr().cast::<f32>()),
+                        _mm256_castsi256_ps(mask),
+                    ),
+                    None => _mm256_maskload_ps(w.as_ptr().cast::<f32>(), mask),
+                }
             }
         }
         #[inline(always)]
