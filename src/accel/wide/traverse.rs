@@ -172,16 +172,22 @@ impl ClosestWalk<'_> {
                     } else {
                         first
                     };
-                    let (near, far) = if tn[first] < tn[second] {
-                        (first, second)
-                    } else {
-                        (second, first)
-                    };
-                    self.stack[self.sp] = MaybeUninit::new((n.child[far], tn[far]));
+                    // Both children's references are read before the comparison, so
+                    // that the next node's address waits on a select, not on a load
+                    // after it (bunny_sub2 incoherent rays, 2 threads: closest hits
+                    // 4-7% faster, in both orders of an A/B).
+                    // `select_unpredictable`: LLVM would be free to branch instead.
+                    let (c1, c2) = (n.child[first], n.child[second]);
+                    let (t1, t2) = (tn[first], tn[second]);
+                    let nearer_first = t1 < t2;
+                    let near = std::hint::select_unpredictable(nearer_first, c1, c2);
+                    let far = std::hint::select_unpredictable(nearer_first, c2, c1);
+                    let t_far = std::hint::select_unpredictable(nearer_first, t2, t1);
+                    self.stack[self.sp] = MaybeUninit::new((far, t_far));
                     self.sp += (mask != 0) as usize;
                     // With one child this asks for it twice: cheaper than a branch.
-                    fetch::<PREFETCH>(nodes, n.child[far], &leaf_at);
-                    self.cur = n.child[near];
+                    fetch::<PREFETCH>(nodes, far, &leaf_at);
+                    self.cur = near;
                     fetch::<PREFETCH>(nodes, self.cur, &leaf_at);
                     return true;
                 }
