@@ -20,6 +20,8 @@ pub(super) struct RayLanes<L: Lanes> {
     pub o: [L::F; 3],
     pub d: [L::F; 3],
     inv: [L::F; 3],
+    /// `inv · ROBUST`, for the far planes (see `hit`).
+    inv_far: [L::F; 3],
     near: [usize; 3],
     pub t_min: f32,
 }
@@ -38,6 +40,7 @@ impl<L: Lanes> RayLanes<L> {
             o: splat3(l, origin),
             d: splat3(l, dir),
             inv: splat3(l, inv),
+            inv_far: splat3(l, inv * ROBUST),
             near: [
                 (inv.x < 0.0) as usize,
                 (inv.y < 0.0) as usize,
@@ -51,10 +54,10 @@ impl<L: Lanes> RayLanes<L> {
     /// closure: LLVM may leave a closure out of line, compiled without AVX2, with a call
     /// for every intrinsic.)
     #[inline(always)]
-    fn slab(&self, l: L, n: &Node8, axis: usize, row: usize) -> L::F {
+    fn slab(&self, l: L, n: &Node8, axis: usize, row: usize, inv: &[L::F; 3]) -> L::F {
         l.mul(
             l.sub(l.load(&n.bounds[2 * axis + row]), self.o[axis]),
-            self.inv[axis],
+            inv[axis],
         )
     }
 }
@@ -65,17 +68,22 @@ impl<L: Lanes> NodeTest<L> for RayLanes<L> {
     #[inline(always)]
     fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
         let [nx, ny, nz] = self.near;
+        let (inv, far) = (&self.inv, &self.inv_far);
         let t0 = l.max(
-            l.max(self.slab(l, n, 0, nx), self.slab(l, n, 1, ny)),
-            l.max(self.slab(l, n, 2, nz), l.splat(self.t_min)),
+            l.max(self.slab(l, n, 0, nx, inv), self.slab(l, n, 1, ny, inv)),
+            l.max(self.slab(l, n, 2, nz, inv), l.splat(self.t_min)),
         );
+        // The exits are scaled by ROBUST through the reciprocal (`inv_far`), not after
+        // the minimum: one multiplication fewer on the way to the mask, which the next
+        // step waits for. With the reciprocal's rounding that is four roundings against
+        // ROBUST's `1 + 6ε`, still an upper bound: `(1 − ε)^4 · (1 + 6ε) > 1`.
         let t1 = l.min(
-            l.mul(
+            l.min(
                 l.min(
-                    l.min(self.slab(l, n, 0, 1 - nx), self.slab(l, n, 1, 1 - ny)),
-                    self.slab(l, n, 2, 1 - nz),
+                    self.slab(l, n, 0, 1 - nx, far),
+                    self.slab(l, n, 1, 1 - ny, far),
                 ),
-                l.splat(ROBUST),
+                self.slab(l, n, 2, 1 - nz, far),
             ),
             l.splat(t_max),
         );
