@@ -6,7 +6,9 @@
 //! on any x86-64, NEON on aarch64); [`Avx2`] is `__m256`, and exists only as a token that
 //! [`Avx2::detect`] hands out after `is_x86_feature_detected!` said yes. Kernels are generic
 //! over [`Lanes`] and marked `#[inline(always)]`, so that instantiated inside a
-//! `#[target_feature(enable = "avx2,fma")]` entry point they compile to AVX2 code.
+//! `#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]` entry point they compile to
+//! AVX2 code. (The bit instructions come with every AVX2 CPU, Haswell and Zen on; the
+//! walks' `lzcnt` and `tzcnt` are one cycle where `bsr`/`bsf` take several on Zen 1.)
 //!
 //! There is no fused multiply-add on purpose: the triangle kernel must round as the
 //! scalar triangle test does (see `block.rs`).
@@ -150,15 +152,20 @@ mod avx2 {
     use super::Lanes;
     use std::arch::x86_64::*;
 
-    /// Proof that this CPU has AVX2 and FMA: only [`Avx2::detect`] makes one.
+    /// Proof that this CPU has AVX2, FMA, BMI1, BMI2 and LZCNT: only [`Avx2::detect`]
+    /// makes one.
     #[derive(Clone, Copy, Debug)]
     pub struct Avx2(());
 
     impl Avx2 {
-        /// `Some` when the CPU running us has AVX2 and FMA.
+        /// `Some` when the CPU running us has AVX2, FMA, BMI1, BMI2 and LZCNT.
         pub fn detect() -> Option<Avx2> {
-            (is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
-                .then_some(Avx2(()))
+            (is_x86_feature_detected!("avx2")
+                && is_x86_feature_detected!("fma")
+                && is_x86_feature_detected!("bmi1")
+                && is_x86_feature_detected!("bmi2")
+                && is_x86_feature_detected!("lzcnt"))
+            .then_some(Avx2(()))
         }
     }
 

@@ -224,15 +224,15 @@ impl WideBvh {
         }
         #[cfg(target_arch = "x86_64")]
         if let Some(l) = self.avx2 {
-            // SAFETY: `detect` (at build) found AVX2 and FMA on this CPU, the features
-            // `closest_avx2` is compiled for.
+            // SAFETY: `detect` (at build) found AVX2, FMA, BMI1, BMI2 and LZCNT on this
+            // CPU, the features `closest_avx2` is compiled for.
             return unsafe { self.closest_avx2(l, ray, t_max, stats, test) };
         }
         self.closest_with(Portable, ray, t_max, stats, test)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
     fn closest_avx2<F>(
         &self,
         l: lanes::Avx2,
@@ -319,15 +319,15 @@ impl WideBvh {
         }
         #[cfg(target_arch = "x86_64")]
         if let Some(l) = self.avx2 {
-            // SAFETY: `detect` (at build) found AVX2 and FMA, the features `any_avx2` is
-            // compiled for.
+            // SAFETY: `detect` (at build) found AVX2, FMA, BMI1, BMI2 and LZCNT, the
+            // features `any_avx2` is compiled for.
             return unsafe { self.any_avx2(l, ray, t_max, stats, test) };
         }
         self.any_with(Portable, ray, t_max, stats, test)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
     fn any_avx2<F>(
         &self,
         l: lanes::Avx2,

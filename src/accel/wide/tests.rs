@@ -249,7 +249,7 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
             check(h, 0);
             #[cfg(target_arch = "x86_64")]
             if let Some(l) = lanes::Avx2::detect() {
-                // SAFETY: `detect` found AVX2 and FMA.
+                // SAFETY: `detect` found AVX2, FMA, BMI1, BMI2 and LZCNT.
                 let h = unsafe { block_avx2(l, block, origin, dir, t_max) };
                 checked[1] += h.mask.count_ones() as usize;
                 check(h, 1);
@@ -260,7 +260,7 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
 fn block_avx2(
     l: lanes::Avx2,
     b: Block<'_>,

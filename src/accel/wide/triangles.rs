@@ -473,7 +473,8 @@ impl TriangleBvh {
         if !opts.portable
             && let Some(l) = self.avx2
         {
-            // SAFETY: `detect` found AVX2 and FMA, the features `closest_avx2` is built for.
+            // SAFETY: `detect` found AVX2, FMA, BMI1, BMI2 and LZCNT, the features
+            // `closest_avx2` is built for.
             unsafe { self.closest_avx2(l, rays, out, opts) };
             return;
         }
@@ -486,7 +487,8 @@ impl TriangleBvh {
         if !opts.portable
             && let Some(l) = self.avx2
         {
-            // SAFETY: `detect` found AVX2 and FMA, the features `any_avx2` is built for.
+            // SAFETY: `detect` found AVX2, FMA, BMI1, BMI2 and LZCNT, the features
+            // `any_avx2` is built for.
             unsafe { self.any_avx2(l, rays, out, opts) };
             return;
         }
@@ -494,7 +496,7 @@ impl TriangleBvh {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
     fn closest_avx2(
         &self,
         l: super::lanes::Avx2,
@@ -506,7 +508,7 @@ impl TriangleBvh {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
     fn any_avx2(
         &self,
         l: super::lanes::Avx2,
