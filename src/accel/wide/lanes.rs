@@ -195,10 +195,10 @@ mod avx2 {
             // float operation (no denormal or NaN is computed with). Against the masked
             // load (`vmaskmovps`) for every row, this made incoherent rays on a Zen 1
             // EPYC 8-14% faster for closest hits and 13-17% for any hits (bunny_sub1 and
-            // sub2, one thread). A shorter `w` takes the masked load: lane `i` is read (its mask's sign bit
-            // set) only when `i < n`, and then `w[i]` exists; disabled lanes read
-            // nothing (no fault even past the allocation) and are zero. `u32` and `f32`
-            // have the same size and alignment.
+            // sub2, one thread). A shorter `w` takes the masked load: lane `i` is read
+            // (its mask's sign bit set) only when `i < n`, and then `w[i]` exists;
+            // disabled lanes read nothing (no fault even past the allocation) and are
+            // zero. `u32` and `f32` have the same size and alignment.
             unsafe {
                 let mask = _mm256_cmpgt_epi32(
                     _mm256_set1_epi32(n),
@@ -298,8 +298,10 @@ mod tests {
         assert_eq!(l.lt(va, vb), 0b1100_0001);
         assert_eq!(l.ne(va, vb), 0b1111_0101);
         assert_eq!(l.store(l.div(l.splat(1.0), l.splat(4.0)))[3], 0.25);
-        // Masked loads: the words' floats in the first lanes, zeros after, whatever
-        // follows the slice (here NaN and denormal bits, which must not leak in).
+        // Prefix loads (a plain load and a mask from eight words on, a masked load
+        // for shorter slices): the words' floats in the first lanes, zeros after,
+        // whatever follows the slice (here NaN and denormal bits, which must not leak
+        // in).
         let words: Vec<u32> = a
             .iter()
             .map(|x| x.to_bits())
