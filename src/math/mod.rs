@@ -12,7 +12,7 @@ pub use aabb::Aabb;
 pub use glam::Vec3;
 pub use motion::{Keyframe, Motion};
 pub use offset::offset_origin;
-pub use ray::Ray;
+pub use ray::{Ray, finite_zero};
 pub use rng::Rng;
 pub use transform::Transform;
 

@@ -33,9 +33,16 @@ impl Ray {
     /// a ray "hits" would depend on the accelerator.
     #[inline]
     pub fn is_finite(&self) -> bool {
-        // `x · 0` is ±0 for a finite `x` and NaN for an infinity or a NaN, so one sum
-        // tests all seven numbers, with no branch for each.
-        let z = self.origin * 0.0 + self.dir * 0.0;
-        z.x + z.y + z.z + self.time * 0.0 == 0.0
+        finite_zero(self.origin, self.dir) + self.time * 0.0 == 0.0
     }
+}
+
+/// Zero when every component of `a` and `b` is finite, NaN otherwise: `x · 0` is ±0 for
+/// a finite `x` and NaN for an infinity or a NaN, so one sum tests all six numbers, with
+/// no branch for each (a ray's origin and direction, here and in the triangle tree's
+/// `TriangleRay::traceable`).
+#[inline(always)]
+pub fn finite_zero(a: Vec3, b: Vec3) -> f32 {
+    let z = a * 0.0 + b * 0.0;
+    z.x + z.y + z.z
 }

@@ -171,7 +171,7 @@ impl ClosestWalk<'_> {
                 // `lzcnt`, one cycle, where the choice between the next bit and `first`
                 // compiled to a `bsf` and a `cmove` (2-4% faster closest hits on
                 // bunny_sub2 incoherent rays, with the entry points' BMI and LZCNT).
-                let last = 31 - mask.leading_zeros() as usize;
+                let second = 31 - mask.leading_zeros() as usize;
                 mask &= mask - 1;
                 if mask & mask.wrapping_sub(1) == 0 {
                     // One or two, the commonest cases, without a branch between them
@@ -180,7 +180,6 @@ impl ClosestWalk<'_> {
                     // there is one (with one child, `second = first` and that child is
                     // written above the top, never read). Ties go to `second`, as in
                     // the sort below.
-                    let second = last;
                     // Both children's references are read before the comparison, so
                     // that the next node's address waits on a select, not on a load
                     // after it (bunny_sub2 incoherent rays, 2 threads: closest hits

@@ -21,7 +21,7 @@ use super::traverse::{
 };
 use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
-use crate::math::{Aabb, Vec3};
+use crate::math::{Aabb, Vec3, finite_zero};
 use rayon::prelude::*;
 use std::sync::{Mutex, OnceLock, PoisonError};
 use std::time::Instant;
@@ -93,9 +93,8 @@ impl TriangleRay {
     /// direction) would let the ray into every child, even the empty slots of a node.
     #[inline(always)]
     pub fn traceable(&self) -> bool {
-        self.origin.is_finite()
-            && self.dir.is_finite()
-            && self.t_min.partial_cmp(&self.t_max) == Some(std::cmp::Ordering::Less)
+        // The same test as `Ray::is_finite`; `<` is false for a NaN extent.
+        finite_zero(self.origin, self.dir) == 0.0 && self.t_min < self.t_max
     }
 }
 
