@@ -7,8 +7,9 @@
 //! [`Avx2::detect`] hands out after `is_x86_feature_detected!` said yes. Kernels are generic
 //! over [`Lanes`] and marked `#[inline(always)]`, so that instantiated inside a
 //! `#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]` entry point they compile to
-//! AVX2 code. (The bit instructions come with every AVX2 CPU, Haswell and Zen on; the
-//! walks' `lzcnt` and `tzcnt` are one cycle where `bsr`/`bsf` take several on Zen 1.)
+//! AVX2 code. (The bit instructions come with every AVX2 CPU, Haswell and Zen on; with
+//! BMI1 the walks' lowest-bit searches are `tzcnt`, one cycle, where `bsf` takes several
+//! on Zen 1.)
 //!
 //! There is no fused multiply-add on purpose: the triangle kernel must round as the
 //! scalar triangle test does (see `block.rs`).

@@ -168,9 +168,10 @@ impl ClosestWalk<'_> {
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
                 // With one or two children the highest is the second (or the first):
-                // `lzcnt`, one cycle, where the choice between the next bit and `first`
+                // one bit search, where the choice between the next bit and `first`
                 // compiled to a `bsf` and a `cmove` (2-4% faster closest hits on
-                // bunny_sub2 incoherent rays, with the entry points' BMI and LZCNT).
+                // bunny_sub2 incoherent rays). LLVM emits it as `bsr`, not `lzcnt`: it
+                // knows the mask is not zero.
                 let second = 31 - mask.leading_zeros() as usize;
                 mask &= mask - 1;
                 if mask & mask.wrapping_sub(1) == 0 {
