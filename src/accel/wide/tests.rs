@@ -718,6 +718,28 @@ fn every_tracing_gives_the_single_ray_hits() {
     assert!(found > all.len() / 5 && found < all.len(), "{found} hits");
 }
 
+/// Batches shorter than a stream, with rays that cannot hit anything among them (or
+/// only such rays, or none), give each ray what it gets alone every way: the stream
+/// starts with fewer rays in flight than it holds and lets slots go empty.
+#[test]
+fn short_batches_give_the_single_ray_hits() {
+    let tris = soup(17, 2000);
+    let bvh = TriangleBvh::build(&tris).unwrap();
+    let random = rays(29, 2 * triangles::STREAM + 3);
+    let mut hits = 0;
+    for n in 0..random.len() {
+        for gap in [2, 3, 1] {
+            let mut batch = random[..n].to_vec();
+            for r in batch.iter_mut().step_by(gap) {
+                r.t_max = r.t_min;
+            }
+            let want = assert_every_walk_gives_the_single_ray_hits(&bvh, &batch);
+            hits += want.iter().filter(|h| h.prim != u32::MAX).count();
+        }
+    }
+    assert!(hits > 100, "{hits} hits");
+}
+
 /// The packets' leaf-box test, eight rays at a time, answers as the scalar one does.
 #[test]
 fn packet_leaf_box_test_is_the_scalar_one() {

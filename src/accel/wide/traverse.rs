@@ -67,7 +67,28 @@ impl<L: Lanes> NodeTest<L> for RayLanes<L> {
     /// `[t_min, t_max]`, and their entry distances.
     #[inline(always)]
     fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
-        let [nx, ny, nz] = self.near;
+        self.hit_rows(l, n, t_max, self.near)
+    }
+}
+
+/// A ray whose near rows are read masked to one bit, so that the compiler sees them in
+/// range and checks nothing: for streams, which read them from memory at every step.
+pub(super) struct MaskedRows<'r, L: Lanes>(pub &'r RayLanes<L>);
+
+impl<L: Lanes> NodeTest<L> for MaskedRows<'_, L> {
+    #[inline(always)]
+    fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
+        let [x, y, z] = self.0.near;
+        debug_assert!(x < 2 && y < 2 && z < 2);
+        self.0.hit_rows(l, n, t_max, [x & 1, y & 1, z & 1])
+    }
+}
+
+impl<L: Lanes> RayLanes<L> {
+    /// The slab test with the near row of each axis given (`near`, 0 or 1 each).
+    #[inline(always)]
+    fn hit_rows(&self, l: L, n: &Node8, t_max: f32, near: [usize; 3]) -> (u32, [f32; 8]) {
+        let [nx, ny, nz] = near;
         let (inv, far) = (&self.inv, &self.inv_far);
         let t0 = l.max(
             l.max(self.slab(l, n, 0, nx, inv), self.slab(l, n, 1, ny, inv)),
@@ -308,10 +329,15 @@ impl AnyWalk<'_> {
                 // and the pointer moves only past those hit: a loop over the mask's bits
                 // mispredicted about five times a ray. The entries written past the new
                 // pointer are never read (the stack has room for them, see `STACK`).
+                // Written through a window of eight, so that one bounds check covers
+                // all eight writes: `k` counts at most seven bits.
+                let w = &mut self.stack[self.sp..self.sp + WIDTH];
+                let mut k = 0;
                 for i in (0..WIDTH).rev() {
-                    self.stack[self.sp] = MaybeUninit::new(n.child[i]);
-                    self.sp += (mask >> i) as usize & 1;
+                    w[k] = MaybeUninit::new(n.child[i]);
+                    k += (mask >> i) as usize & 1;
                 }
+                self.sp += k;
                 return AnyStep::More;
             }
         } else if leaf(self.cur & !LEAF_BIT) {

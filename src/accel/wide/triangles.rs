@@ -17,7 +17,8 @@ use super::packet::{PACKET, PacketRays, packet_bounds};
 use super::pages::Pages;
 use super::plan::Planner;
 use super::traverse::{
-    AnyStack, AnyStep, AnyWalk, ClosestWalk, RayLanes, Stack, any_core, closest_core, new_stack,
+    AnyStack, AnyStep, AnyWalk, ClosestWalk, MaskedRows, RayLanes, Stack, Walk, any_core,
+    closest_core, new_stack,
 };
 use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
@@ -32,6 +33,79 @@ struct Live<L: Lanes, S> {
     ray: RayLanes<L>,
     state: S,
     index: usize,
+}
+
+impl<L: Lanes, S> Live<L, S> {
+    #[inline(always)]
+    fn new(l: L, rays: &[TriangleRay], index: usize, state: S) -> Self {
+        let r = &rays[index];
+        Self {
+            ray: RayLanes::new(l, r.origin, r.dir, r.t_min),
+            state,
+            index,
+        }
+    }
+}
+
+/// The loop of a stream ([`TriangleBvh::closest_stream`]): the traceable rays of `rays`
+/// are walked [`STREAM`] at a time, one `turn` (a step of its walk) each in turn; `turn`
+/// gives a ray's answer when its walk is over, which goes to `out` at the ray's index,
+/// and its slot takes the next ray (the others' answers stay as they are). The rays in
+/// flight are the first `n` slots, so that the loop tests no slot for a ray: once no
+/// ray is left to start, a finished slot is swapped with the last in flight.
+#[inline(always)]
+fn stream<L: Lanes, S: Copy, E, A>(
+    l: L,
+    rays: &[TriangleRay],
+    state: S,
+    walks: &mut [Walk<'_, E>; STREAM],
+    out: &mut [A],
+    mut turn: impl FnMut(&mut Live<L, S>, &mut Walk<'_, E>) -> Option<A>,
+) {
+    let (Some(first), mut next) = (rays.first(), 0) else {
+        return;
+    };
+    let mut n = 0;
+    // Slots past the rays in flight hold the first ray, never walked.
+    let mut live: [Live<L, S>; STREAM] = std::array::from_fn(|i| {
+        let k = next_traceable(rays, &mut next);
+        n += k.is_some() as usize;
+        walks[i].restart(k.map_or(first.t_max, |k| rays[k].t_max));
+        Live::new(l, rays, k.unwrap_or(0), state)
+    });
+    let mut i = 0;
+    while n > 0 {
+        if i >= n {
+            i = 0;
+        }
+        let (s, walk) = (&mut live[i], &mut walks[i]);
+        let Some(answer) = turn(s, walk) else {
+            i += 1;
+            continue;
+        };
+        out[s.index] = answer;
+        if let Some(k) = next_traceable(rays, &mut next) {
+            *s = Live::new(l, rays, k, state);
+            walk.restart(rays[k].t_max);
+            i += 1;
+        } else {
+            n -= 1;
+            live.swap(i, n);
+            walks.swap(i, n);
+        }
+    }
+}
+
+/// The index of the first traceable ray of `rays[*next..]`, with `*next` moved past it.
+#[inline(always)]
+fn next_traceable(rays: &[TriangleRay], next: &mut usize) -> Option<usize> {
+    while let Some(r) = rays.get(*next) {
+        *next += 1;
+        if r.traceable() {
+            return Some(*next - 1);
+        }
+    }
+    None
 }
 
 /// Consecutive rays whose directions are closer than about 1.8° (this is the cosine's
@@ -657,51 +731,37 @@ impl TriangleBvh {
         if self.leaves == 0 {
             return;
         }
-        let mut next = 0;
-        // The walks stay in place (each holds its stack) and restart for each new ray.
         let mut stacks: [Stack; STREAM] = [new_stack(); STREAM];
         let mut walks = stacks.each_mut().map(|s| ClosestWalk::new(s, 0.0));
-        let mut slots: [Option<Live<L, Hit>>; STREAM] = std::array::from_fn(|_| None);
-        for (slot, walk) in slots.iter_mut().zip(&mut walks) {
-            *slot = self.start(l, rays, &mut next, Hit::MISS, |t| walk.restart(t));
-        }
         let mut visited = 0u64;
         let blocks = v.blocks;
-        let mut live = slots.iter().filter(|s| s.is_some()).count();
-        while live > 0 {
-            for (slot, walk) in slots.iter_mut().zip(&mut walks) {
-                let Some(s) = slot else { continue };
-                let hit = &mut s.state;
-                let more = walk.step::<true, _, _>(
-                    l,
-                    v.nodes,
-                    &s.ray,
-                    &mut visited,
-                    &mut |leaf, t_max| {
-                        let b = in_blocks(blocks, leaf);
-                        let h = block_hits(l, b, &s.ray, *t_max);
-                        let mut mask = h.mask;
-                        while mask != 0 {
-                            let i = mask.trailing_zeros() as usize;
-                            mask &= mask - 1;
-                            if h.t[i] < *t_max {
-                                *t_max = h.t[i];
-                                *hit = Hit {
-                                    t: h.t[i],
-                                    prim: b.id(i),
-                                };
-                            }
+        stream(l, rays, Hit::MISS, &mut walks, out, |s, walk| {
+            let hit = &mut s.state;
+            let more = walk.step::<true, _, _>(
+                l,
+                v.nodes,
+                &MaskedRows(&s.ray),
+                &mut visited,
+                &mut |leaf, t_max| {
+                    let b = in_blocks(blocks, leaf);
+                    let h = block_hits(l, b, &s.ray, *t_max);
+                    let mut mask = h.mask;
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        if h.t[i] < *t_max {
+                            *t_max = h.t[i];
+                            *hit = Hit {
+                                t: h.t[i],
+                                prim: b.id(i),
+                            };
                         }
-                    },
-                    |leaf| self.leaf_address(leaf),
-                );
-                if !more {
-                    out[s.index] = s.state;
-                    *slot = self.start(l, rays, &mut next, Hit::MISS, |t| walk.restart(t));
-                    live -= slot.is_none() as usize;
-                }
-            }
-        }
+                    }
+                },
+                |leaf| self.leaf_address(leaf),
+            );
+            (!more).then_some(s.state)
+        });
     }
 
     /// Any-hit answers of `rays`, [`STREAM`] at a time in turn, as [`Self::closest_stream`].
@@ -711,62 +771,22 @@ impl TriangleBvh {
         if self.leaves == 0 {
             return;
         }
-        let mut next = 0;
         let mut stacks: [AnyStack; STREAM] = [new_stack(); STREAM];
         let mut walks = stacks.each_mut().map(|s| AnyWalk::new(s, 0.0));
-        let mut slots: [Option<Live<L, ()>>; STREAM] = std::array::from_fn(|_| None);
-        for (slot, walk) in slots.iter_mut().zip(&mut walks) {
-            *slot = self.start(l, rays, &mut next, (), |t| walk.restart(t));
-        }
         let mut visited = 0u64;
         let blocks = v.blocks;
-        let mut live = slots.iter().filter(|s| s.is_some()).count();
-        while live > 0 {
-            for (slot, walk) in slots.iter_mut().zip(&mut walks) {
-                let Some(s) = slot else { continue };
-                let t_max = walk.t_max;
-                let step = walk.step::<true, _, _>(
-                    l,
-                    v.nodes,
-                    &s.ray,
-                    &mut visited,
-                    &mut |leaf| block_hits(l, in_blocks(blocks, leaf), &s.ray, t_max).mask != 0,
-                    |leaf| self.leaf_address(leaf),
-                );
-                if step != AnyStep::More {
-                    out[s.index] = step == AnyStep::Blocked;
-                    *slot = self.start(l, rays, &mut next, (), |t| walk.restart(t));
-                    live -= slot.is_none() as usize;
-                }
-            }
-        }
-    }
-
-    /// The next ray from `rays[*next..]` with a non-empty extent (the others are skipped:
-    /// their answers stay misses; the caller checked that the tree is not empty), with its
-    /// walk restarted by `restart(t_max)` and its answer so far `state`.
-    #[inline(always)]
-    fn start<L: Lanes, S>(
-        &self,
-        l: L,
-        rays: &[TriangleRay],
-        next: &mut usize,
-        state: S,
-        restart: impl FnOnce(f32),
-    ) -> Option<Live<L, S>> {
-        while *next < rays.len() {
-            let (k, ray) = (*next, &rays[*next]);
-            *next += 1;
-            if ray.traceable() {
-                restart(ray.t_max);
-                return Some(Live {
-                    ray: RayLanes::new(l, ray.origin, ray.dir, ray.t_min),
-                    state,
-                    index: k,
-                });
-            }
-        }
-        None
+        stream(l, rays, (), &mut walks, out, |s, walk| {
+            let t_max = walk.t_max;
+            let step = walk.step::<true, _, _>(
+                l,
+                v.nodes,
+                &MaskedRows(&s.ray),
+                &mut visited,
+                &mut |leaf| block_hits(l, in_blocks(blocks, leaf), &s.ray, t_max).mask != 0,
+                |leaf| self.leaf_address(leaf),
+            );
+            (step != AnyStep::More).then_some(step == AnyStep::Blocked)
+        });
     }
 
     /// Traces `rays` (at most [`PACKET`]) as one packet if they are coherent, and says
