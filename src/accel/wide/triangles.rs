@@ -62,15 +62,15 @@ fn stream<L: Lanes, S: Copy, E, A>(
     out: &mut [A],
     mut turn: impl FnMut(&mut Live<L, S>, &mut Walk<'_, E>) -> Option<A>,
 ) {
-    let (Some(first), mut next) = (rays.first(), 0) else {
+    if rays.is_empty() {
         return;
-    };
-    let mut n = 0;
+    }
+    let (mut next, mut n) = (0, 0);
     // Slots past the rays in flight hold the first ray, never walked.
     let mut live: [Live<L, S>; STREAM] = std::array::from_fn(|i| {
         let k = next_traceable(rays, &mut next);
         n += k.is_some() as usize;
-        walks[i].restart(k.map_or(first.t_max, |k| rays[k].t_max));
+        walks[i].restart(k.map_or(0.0, |k| rays[k].t_max));
         Live::new(l, rays, k.unwrap_or(0), state)
     });
     let mut i = 0;
@@ -827,6 +827,7 @@ impl TriangleBvh {
             |leaf, pm| {
                 let (b, lb) = (in_blocks(blocks, leaf), bounds.of(leaf));
                 let mut enter = pr.enter(l, lb, &t_max);
+                let mut closer = false;
                 while enter != 0 {
                     let k = enter.trailing_zeros() as usize;
                     enter &= enter - 1;
@@ -843,11 +844,17 @@ impl TriangleBvh {
                                     t: t[i],
                                     prim: b.id(i),
                                 };
+                                closer = true;
                             }
                         }
                     }
                 }
-                *pm = t_max.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
+                // The packet's extent shrinks only when a ray's does: most leaves a
+                // packet visits give none of its rays a closer hit (bunny_sub4's sorted
+                // shadow rays: 76 instructions a ray went to this maximum).
+                if closer {
+                    *pm = t_max.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b));
+                }
             },
             |leaf| self.leaf_address(leaf),
         );
