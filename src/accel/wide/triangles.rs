@@ -148,7 +148,9 @@ fn packet_rays<L: Lanes>(
 /// Rays a thread's batch query walks in turn (see [`TriangleBvh::closest_batch`]). On
 /// bunny_sub4 (940k triangles, a 60 MB tree), one thread, closest hits in Mrays/s for 8,
 /// 16, 24 and 32 rays: incoherent 3.05, 5.16, 5.14, 4.78; shadow 1.80, 1.86, 2.03, 2.01.
-/// On bunny_sub2 (4 MB) it hardly matters: 6.0-6.1 incoherent.
+/// On bunny_sub2 (4 MB) it hardly matters: 6.0-6.1 incoherent. With the leaner loop of
+/// [`stream`], 32 rays ran 0.86x as fast as 16 on bunny_sub4's incoherent rays (closest
+/// and any hit, 2 threads, six pairs), and 24 within the noise (0.97x / 1.09x).
 pub const STREAM: usize = 16;
 
 /// A ray as `whitted bench rays` reads it: hits count for `t_min < t < t_max`.
