@@ -733,6 +733,7 @@ impl TriangleBvh {
         if self.leaves == 0 {
             return;
         }
+        // The walks stay in place (each holds its stack) and restart for each new ray.
         let mut stacks: [Stack; STREAM] = [new_stack(); STREAM];
         let mut walks = stacks.each_mut().map(|s| ClosestWalk::new(s, 0.0));
         let mut visited = 0u64;
