@@ -187,6 +187,26 @@ pub(super) struct BlockHits {
     pub v: [f32; 8],
 }
 
+impl BlockHits {
+    /// Narrows `t_max` to each lane hit closer than it, in lane order, calling
+    /// `closer(lane)` each time: the last call is the nearest hit (a tie keeps the first
+    /// lane, as a loop over the block's triangles would). The answer is written inside
+    /// the loop rather than after it: one branch fewer, which single walks mispredicted
+    /// (5.83 against 5.68 times a ray, bunny_sub1 incoherent rays).
+    #[inline(always)]
+    pub fn each_closer(&self, t_max: &mut f32, mut closer: impl FnMut(usize)) {
+        let mut mask = self.mask;
+        while mask != 0 {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if self.t[i] < *t_max {
+                *t_max = self.t[i];
+                closer(i);
+            }
+        }
+    }
+}
+
 /// `x·y − z·w`, never fused. (Kernel helpers are functions, not closures: LLVM may
 /// leave a closure out of line, compiled without AVX2, with a call for every intrinsic.)
 #[inline(always)]

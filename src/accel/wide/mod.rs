@@ -281,19 +281,13 @@ impl WideBvh {
                     stats.primitive_tests += leaf.lanes as u64;
                     let b = blocks.block(leaf.block as usize, leaf.lanes as usize);
                     let h = block_hits(l, b, &r, *t_max);
-                    let mut mask = h.mask;
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        if h.t[i] < *t_max {
-                            *t_max = h.t[i];
-                            triangle = Some(TriangleHit {
-                                item: b.id(i),
-                                u: h.u[i],
-                                v: h.v[i],
-                            });
-                        }
-                    }
+                    h.each_closer(t_max, |i| {
+                        triangle = Some(TriangleHit {
+                            item: b.id(i),
+                            u: h.u[i],
+                            v: h.v[i],
+                        });
+                    });
                 }
                 for &item in &items[leaf.first as usize..(leaf.first + leaf.count) as usize] {
                     stats.primitive_tests += 1;

@@ -748,18 +748,12 @@ impl TriangleBvh {
                 &mut |leaf, t_max| {
                     let b = in_blocks(blocks, leaf);
                     let h = block_hits(l, b, &s.ray, *t_max);
-                    let mut mask = h.mask;
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        if h.t[i] < *t_max {
-                            *t_max = h.t[i];
-                            *hit = Hit {
-                                t: h.t[i],
-                                prim: b.id(i),
-                            };
-                        }
-                    }
+                    h.each_closer(t_max, |i| {
+                        *hit = Hit {
+                            t: h.t[i],
+                            prim: b.id(i),
+                        };
+                    });
                 },
                 |leaf| self.leaf_address(leaf),
             );
@@ -837,19 +831,13 @@ impl TriangleBvh {
                     {
                         *tests += 1;
                         let h = block_hits(l, b, &single[k], t_max[k]);
-                        let (mut mask, t) = (h.mask, h.t);
-                        while mask != 0 {
-                            let i = mask.trailing_zeros() as usize;
-                            mask &= mask - 1;
-                            if t[i] < t_max[k] {
-                                t_max[k] = t[i];
-                                out[k] = Hit {
-                                    t: t[i],
-                                    prim: b.id(i),
-                                };
-                                closer = true;
-                            }
-                        }
+                        h.each_closer(&mut t_max[k], |i| {
+                            out[k] = Hit {
+                                t: h.t[i],
+                                prim: b.id(i),
+                            };
+                            closer = true;
+                        });
                     }
                 }
                 // The packet's extent shrinks only when a ray's does: most leaves a
@@ -969,18 +957,12 @@ impl TriangleBvh {
                 *tests += 1;
                 let b = in_blocks(blocks, leaf);
                 let h = block_hits(l, b, &r, *t_max);
-                let (mut mask, t) = (h.mask, h.t);
-                while mask != 0 {
-                    let i = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    if t[i] < *t_max {
-                        *t_max = t[i];
-                        best = Hit {
-                            t: t[i],
-                            prim: b.id(i),
-                        };
-                    }
-                }
+                h.each_closer(t_max, |i| {
+                    best = Hit {
+                        t: h.t[i],
+                        prim: b.id(i),
+                    };
+                });
             },
             |leaf| self.leaf_address(leaf),
         );
