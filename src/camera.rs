@@ -35,7 +35,8 @@
 //! about the view axis draws circles about the image centre).
 
 use crate::math::{Ray, Vec3};
-use crate::render::sampler::CameraSample;
+use crate::sampling::concentric_disk;
+use crate::sampling::sampler::CameraSample;
 use glam::Quat;
 
 /// The thin lens, shutter and motion of a camera (the pinhole's defaults: none).
@@ -81,6 +82,18 @@ impl Default for CameraDesc {
             look_at: Vec3::ZERO,
             up: Vec3::Y,
             fov_degrees: 60.0,
+        }
+    }
+}
+
+impl CameraDesc {
+    /// This camera `degrees` around the vertical (its `up`) through `look_at`: the orbit of
+    /// `bench frames` and of the viewer's drag.
+    pub fn orbit(&self, degrees: f32) -> CameraDesc {
+        let q = Quat::from_axis_angle(self.up.normalize_or(Vec3::Y), degrees.to_radians());
+        CameraDesc {
+            position: self.look_at + q * (self.position - self.look_at),
+            ..self.clone()
         }
     }
 }
@@ -338,27 +351,25 @@ impl Camera {
     }
 }
 
-/// The unit square onto the unit disk, preserving strata (Shirley & Chiu 1997).
-#[inline]
-pub fn concentric_disk((a, b): (f32, f32)) -> (f32, f32) {
-    let (x, y) = (2.0 * a - 1.0, 2.0 * b - 1.0);
-    if x == 0.0 && y == 0.0 {
-        return (0.0, 0.0);
-    }
-    let (r, phi) = if x.abs() > y.abs() {
-        (x, std::f32::consts::FRAC_PI_4 * (y / x))
-    } else {
-        (
-            y,
-            std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (x / y),
-        )
-    };
-    (r * phi.cos(), r * phi.sin())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn orbit_keeps_the_distance_and_height() {
+        let c = CameraDesc {
+            position: Vec3::new(0.0, 2.0, -5.0),
+            look_at: Vec3::new(0.0, 1.0, 0.0),
+            ..CameraDesc::default()
+        };
+        let o = c.orbit(90.0);
+        assert!(
+            (o.position - Vec3::new(-5.0, 2.0, 0.0)).length() < 1e-5,
+            "{:?}",
+            o.position
+        );
+        assert_eq!(o.look_at, c.look_at);
+    }
 
     fn sample(film: (f32, f32), lens: (f32, f32), time: f32) -> CameraSample {
         CameraSample { film, lens, time }

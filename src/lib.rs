@@ -8,7 +8,7 @@
 //! 3. [`shading`] computes the Phong term at the hit, with a shadow ray per light;
 //! 4. [`render::integrator`] recurses into the reflected and refracted rays
 //!    (`I = I_Phong + k_s·I_r + k_t·I_t`) up to the depth limit;
-//! 5. [`render::renderer`] averages samples into an [`render::Image`] over parallel tiles,
+//! 5. [`render::renderer`] averages samples into an [`sampling::Image`] over parallel tiles,
 //!    and [`io`] writes it out.
 //!
 //! ```
@@ -26,11 +26,15 @@
 //! ```
 
 pub mod accel;
+pub mod bench;
 pub mod camera;
 pub mod geometry;
+pub mod inspect;
+pub mod interaction;
 pub mod io;
 pub mod math;
 pub mod render;
+pub mod sampling;
 pub mod scene;
 pub mod shading;
 
@@ -41,7 +45,8 @@ pub mod prelude {
     pub use crate::geometry::{Cone, Cuboid, Cylinder, Disk, Plane, Shape, Sphere, Triangle};
     pub use crate::io::{load_scene_file, parse_scene, write_image};
     pub use crate::math::{Color, Ray, Transform, Vec3};
-    pub use crate::render::{Image, RenderOptions, RenderOutput, render};
+    pub use crate::render::{RenderOptions, RenderOutput, render};
+    pub use crate::sampling::Image;
     pub use crate::scene::{ObjectDesc, RenderSettings, Scene, SceneDesc};
     pub use crate::shading::{Light, Material, Pattern, PatternKind};
 }

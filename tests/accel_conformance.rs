@@ -267,7 +267,7 @@ fn object_center(o: &ObjectDesc) -> Vec3 {
 }
 
 /// Whether a hit point lies within its primitive's bounds (grown by 1e-4 of their size).
-fn on_its_primitive(scene: &Scene, hit: &whitted::geometry::SurfaceInteraction) -> bool {
+fn on_its_primitive(scene: &Scene, hit: &whitted::interaction::SurfaceInteraction) -> bool {
     let Some(b) = scene.primitives[hit.primitive as usize].bounds() else {
         return true;
     };

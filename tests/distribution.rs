@@ -9,11 +9,11 @@ use whitted::camera::CameraOptics;
 use whitted::geometry::Mesh;
 use whitted::math::{Keyframe, Motion};
 use whitted::prelude::*;
-use whitted::render::filter::{Filter, FilterKind};
 use whitted::render::integrator::MediumStack;
 use whitted::render::renderer::render_pixel;
-use whitted::render::sampler::SamplerKind;
 use whitted::render::{RayStats, Whitted};
+use whitted::sampling::filter::{Filter, FilterKind};
+use whitted::sampling::sampler::SamplerKind;
 use whitted::scene::{MeshObjectDesc, MovingObjectDesc};
 use whitted::shading::{AreaLight, AreaShape, ExtendedLight, Falloff, FresnelMode};
 
@@ -211,7 +211,7 @@ fn adaptive_sampling_traces_only_corners_where_nothing_changes() {
     d.render.width = 32;
     d.render.height = 32;
     d.render.background = Color::splat(0.5);
-    d.render.adaptive = Some(whitted::render::adaptive::Adaptive {
+    d.render.adaptive = Some(whitted::sampling::Adaptive {
         threshold: 0.01,
         max_depth: 3,
     });
@@ -238,7 +238,7 @@ fn adaptive_sampling_antialiases_edges_for_a_fraction_of_the_rays() {
     let reference = render(&Scene::build(d.clone()).unwrap(), &RenderOptions::default());
     d.render.samples = 1;
     let one = render(&Scene::build(d.clone()).unwrap(), &RenderOptions::default());
-    d.render.adaptive = Some(whitted::render::adaptive::Adaptive {
+    d.render.adaptive = Some(whitted::sampling::Adaptive {
         threshold: 0.05,
         max_depth: 3,
     });
@@ -267,7 +267,7 @@ fn adaptive_edge(filter: Filter) -> Scene {
     d.render.width = 4;
     d.render.height = 1;
     d.render.filter = filter;
-    d.render.adaptive = Some(whitted::render::adaptive::Adaptive {
+    d.render.adaptive = Some(whitted::sampling::Adaptive {
         threshold: 0.1,
         max_depth: 1,
     });
@@ -335,7 +335,7 @@ fn filtered_adaptive_images_do_not_depend_on_tiles_or_threads() {
     d.render.width = 40;
     d.render.height = 23;
     d.render.filter = Filter::new(FilterKind::Mitchell, 2.0);
-    d.render.adaptive = Some(whitted::render::adaptive::Adaptive {
+    d.render.adaptive = Some(whitted::sampling::Adaptive {
         threshold: 0.05,
         max_depth: 2,
     });

@@ -7,11 +7,11 @@
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use whitted::prelude::*;
-use whitted::render::aov::{Aov, AovKind, LEGEND_ROWS, render_aovs, write_aov};
-use whitted::render::explain::{
+use whitted::inspect::aov::{Aov, AovKind, LEGEND_ROWS, render_aovs, write_aov};
+use whitted::inspect::explain::{
     Explanation, RayNode, Verdict, explain_pixel, to_dot, to_json, to_svg, to_text,
 };
+use whitted::prelude::*;
 use whitted::render::renderer::render_pixel;
 use whitted::render::{RayKind, RayStats, Whitted};
 

@@ -26,7 +26,7 @@ pub use mesh::{
     surface_of_triangle,
 };
 pub use plane::Plane;
-pub use primitive::{Primitive, SurfaceInteraction};
+pub use primitive::Primitive;
 pub use sphere::Sphere;
 pub use triangle::Triangle;
 

@@ -4,8 +4,8 @@
 
 use super::{Shape, ShapeHit};
 use crate::accel::BlockTriangle;
-use crate::math::{Aabb, Color, Ray, Transform, Vec3};
-use glam::Vec2;
+use crate::interaction::SurfaceInteraction;
+use crate::math::{Aabb, Ray, Transform};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Primitive {
@@ -16,27 +16,6 @@ pub struct Primitive {
     pub material: u32,
     /// Index of the scene object this primitive belongs to.
     pub object: u32,
-}
-
-/// Surface data at the closest hit, in world space.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SurfaceInteraction {
-    pub t: f32,
-    pub point: Vec3,
-    /// Unit geometric normal pointing out of the solid (not yet turned towards the ray).
-    pub normal: Vec3,
-    /// Unit shading normal, on the same side as `normal`.
-    pub shading_normal: Vec3,
-    /// Object-space point at which patterns are evaluated.
-    pub pattern_point: Vec3,
-    /// Texture coordinates (meshes; 0 elsewhere).
-    pub uv: Vec2,
-    /// Interpolated vertex colour, multiplied into the surface colour (white elsewhere).
-    pub color: Color,
-    /// Where shadow rays start (before the offset along the normal): `point`, or on smooth
-    /// meshes the point lifted onto the smooth surface against the shadow terminator.
-    pub shadow_point: Vec3,
-    pub primitive: u32,
 }
 
 impl Primitive {

@@ -10,7 +10,7 @@
 //! Files are written to a temporary file beside the target and renamed over it, so an
 //! existing image is never left half-written.
 
-use crate::render::Image;
+use crate::sampling::Image;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

@@ -2,8 +2,10 @@
 //! and the image writers (atomic: a file is either complete or not written).
 
 pub mod image_out;
+pub mod load;
 pub mod mesh;
 pub mod scene_file;
 
 pub use image_out::{ImageFormat, WriteError, write_image};
+pub use load::{LoadError, load, load_default};
 pub use scene_file::{SceneFileError, load_scene_file, parse_scene};

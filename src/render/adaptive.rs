@@ -17,30 +17,10 @@
 
 use super::RayStats;
 use super::integrator::{MediumStack, Whitted};
-use super::sampler::CameraSample;
 use crate::math::{Color, Rng};
+use crate::sampling::CameraSample;
+pub use crate::sampling::adaptive::{Adaptive, MAX_DEPTH};
 use crate::scene::Scene;
-
-/// The adaptive sampler's settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Adaptive {
-    /// Largest corner difference (per channel, linear radiance) left unsubdivided.
-    pub threshold: f32,
-    /// Deepest subdivision: a pixel is cut into at most `4^max_depth` squares.
-    pub max_depth: u32,
-}
-
-impl Default for Adaptive {
-    fn default() -> Self {
-        Adaptive {
-            threshold: 0.1,
-            max_depth: 3,
-        }
-    }
-}
-
-/// Deepest `max_depth` accepted.
-pub const MAX_DEPTH: u32 = 6;
 
 /// What adaptive sampling traced, against subdividing every pixel fully.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -14,7 +14,7 @@
 //! - a ray that meets a `visible` area light before any object sees the light's colour.
 
 use super::RayStats;
-use crate::geometry::SurfaceInteraction;
+use crate::interaction::SurfaceInteraction;
 use crate::math::{Color, Ray, Rng, Vec3, offset_origin};
 use crate::scene::Scene;
 use crate::shading::{FresnelMode, LightSample, PhongTerms, optics, phong_light};
@@ -144,7 +144,7 @@ pub enum LightEvent<'r> {
 
 /// Watches the recursion from inside: the integrator calls it at each step, so what a
 /// recorder sees is what the renderer computed. `()` records nothing and compiles away
-/// (the renderer uses it); `render::explain` builds the ray tree with one.
+/// (the renderer uses it); `inspect::explain` builds the ray tree with one.
 ///
 /// Calls nest: `begin_ray`, then for a ray that hits `hit`, `ambient`, one `light` per
 /// light, the children (each a nested `begin_ray` … `end_ray`) or `cut_off`, then `end_ray`.

@@ -15,9 +15,10 @@
 //!   square is splatted like a sample (weighted by its area too), as in the filtered mode.
 
 use super::adaptive::{self, AdaptiveStats};
-use super::filter::Filter;
-use super::{Image, MediumStack, RayStats, Whitted, sampler};
+use super::{MediumStack, RayStats, Whitted};
 use crate::math::Color;
+use crate::sampling::filter::Filter;
+use crate::sampling::{Image, sampler};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};

@@ -5,9 +5,9 @@ use crate::accel::AccelKind;
 use crate::camera::{CameraDesc, CameraOptics};
 use crate::geometry::{Mesh, Shape};
 use crate::math::{Color, Motion, Transform};
-use crate::render::adaptive::Adaptive;
-use crate::render::filter::Filter;
-use crate::render::sampler::SamplerKind;
+use crate::sampling::Adaptive;
+use crate::sampling::filter::Filter;
+use crate::sampling::sampler::SamplerKind;
 use crate::shading::{ExtendedLight, Light, Material};
 use std::sync::Arc;
 

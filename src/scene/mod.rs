@@ -10,11 +10,10 @@ pub use desc::{MeshObjectDesc, MovingObjectDesc, ObjectDesc, RenderSettings, Sce
 
 use crate::accel::{Accel, AccelKind, TraversalStats};
 use crate::camera::{Camera, CameraError};
-use crate::geometry::{
-    Mesh, MeshBlas, MeshError, MeshInstance, MeshTriangle, Primitive, Shape, SurfaceInteraction,
-};
+use crate::geometry::{Mesh, MeshBlas, MeshError, MeshInstance, MeshTriangle, Primitive, Shape};
+use crate::interaction::SurfaceInteraction;
 use crate::math::{Aabb, Color, Motion, Ray, Vec3};
-use crate::render::sampler::Dims;
+use crate::sampling::sampler::Dims;
 use crate::shading::{ExtendedLight, Light, Material};
 use std::collections::HashMap;
 use std::sync::Arc;

@@ -278,7 +278,7 @@ impl ExtendedLight {
             }),
             ExtendedLight::Area(l) => {
                 let n = l.samples.max(1);
-                let (nx, ny) = crate::render::sampler::strata(n);
+                let (nx, ny) = crate::sampling::sampler::strata(n);
                 let (sx, sy) = (
                     ((k % nx) as f32 + a) / nx as f32,
                     ((k / nx) as f32 + b) / ny as f32,
@@ -293,7 +293,7 @@ impl ExtendedLight {
                         radius,
                     } => {
                         let (t, b) = orthonormal_basis(*normal);
-                        let (x, y) = crate::camera::concentric_disk((sx, sy));
+                        let (x, y) = crate::sampling::concentric_disk((sx, sy));
                         *center + (t * x + b * y) * *radius
                     }
                     AreaShape::Sphere { center, radius } => {
@@ -307,7 +307,7 @@ impl ExtendedLight {
                             let w = to / d;
                             let (t, b) = orthonormal_basis(w);
                             let r = *radius * (1.0 - (*radius / d).powi(2)).max(0.0).sqrt();
-                            let (x, y) = crate::camera::concentric_disk((sx, sy));
+                            let (x, y) = crate::sampling::concentric_disk((sx, sy));
                             *center - w * (*radius * *radius / d) + (t * x + b * y) * r
                         }
                     }

@@ -21,7 +21,7 @@
 //! multiplied by `exp(−σ s)`, `σ = −ln(color)/d` per channel.
 
 use super::Pattern;
-use crate::geometry::SurfaceInteraction;
+use crate::interaction::SurfaceInteraction;
 use crate::math::Color;
 
 #[derive(Clone, Debug, PartialEq)]

@@ -11,6 +11,7 @@
 //! Texels are stored linear, so filtering averages light, not encoded values.
 
 use crate::math::Color;
+pub use crate::sampling::film::srgb_to_linear;
 use glam::Vec2;
 use std::path::Path;
 
@@ -139,15 +140,6 @@ impl Texture {
         let top = self.texel(x0, y0).lerp(self.texel(x0 + 1, y0), fx);
         let bottom = self.texel(x0, y0 + 1).lerp(self.texel(x0 + 1, y0 + 1), fx);
         top.lerp(bottom, fy)
-    }
-}
-
-/// The sRGB transfer function inverted, for values in [0, 1].
-pub fn srgb_to_linear(s: f32) -> f32 {
-    if s <= 0.04045 {
-        s / 12.92
-    } else {
-        ((s + 0.055) / 1.055).powf(2.4)
     }
 }
 

@@ -8,10 +8,9 @@ use clap::{Args, Subcommand, ValueEnum};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use whitted::camera::CameraDesc;
-use whitted::math::Vec3;
 use whitted::render::fast::{FastRenderer, Frame, LaneKind};
-use whitted::render::{Image, RayStats, RenderOptions, render};
+use whitted::render::{RayStats, RenderOptions, render};
+use whitted::sampling::Image;
 use whitted::scene::Scene;
 
 #[derive(Args, Debug)]
@@ -75,16 +74,6 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
-/// The camera `degrees` around the vertical through `look_at` (the orbit of `bench frames`
-/// and the viewer's drag).
-pub fn orbit(camera: &CameraDesc, degrees: f32) -> CameraDesc {
-    let q = glam::Quat::from_axis_angle(camera.up.normalize_or(Vec3::Y), degrees.to_radians());
-    CameraDesc {
-        position: camera.look_at + q * (camera.position - camera.look_at),
-        ..camera.clone()
-    }
-}
-
 pub fn run_bench(args: BenchArgs) -> Result<u8, Failure> {
     match args.command {
         Some(BenchCommand::Frames(a)) => run_frames(a),
@@ -119,7 +108,7 @@ fn run_frames(args: FramesArgs) -> Result<u8, Failure> {
         .with_lanes(lanes);
     let pool_threads = threads.unwrap_or_else(rayon::current_num_threads);
     let mut image = Image::new(w, h);
-    let frame_at = |k: u32| Frame::new(orbit(&camera, k as f32 * ORBIT_STEP), w, h);
+    let frame_at = |k: u32| Frame::new(camera.orbit(k as f32 * ORBIT_STEP), w, h);
 
     // One untimed frame grows the per-thread buffers and warms the caches.
     fast.render(&frame_at(0), &mut image)
@@ -195,21 +184,5 @@ mod tests {
         for bad in ["1920", "0x10", "ax3", "10x", "99999x2"] {
             assert!(parse_size(bad).is_err(), "{bad}");
         }
-    }
-
-    #[test]
-    fn orbit_keeps_the_distance_and_height() {
-        let c = CameraDesc {
-            position: Vec3::new(0.0, 2.0, -5.0),
-            look_at: Vec3::new(0.0, 1.0, 0.0),
-            ..CameraDesc::default()
-        };
-        let o = orbit(&c, 90.0);
-        assert!(
-            (o.position - Vec3::new(-5.0, 2.0, 0.0)).length() < 1e-5,
-            "{:?}",
-            o.position
-        );
-        assert_eq!(o.look_at, c.look_at);
     }
 }

@@ -10,7 +10,6 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use whitted::io::mesh::{MeshOptions, gltf, load_mesh, obj, ply};
-use whitted::math::Vec3;
 
 #[derive(Args, Debug)]
 pub struct LoadArgs {
@@ -54,7 +53,7 @@ fn generate(dir: &Path, triangles: u64) -> Result<Vec<PathBuf>, Failure> {
     std::fs::create_dir_all(dir)
         .map_err(|e| input_error(anyhow::anyhow!("cannot create {}: {e}", dir.display())))?;
     let n = ((triangles as f64 / 2.0).sqrt().ceil() as u32).max(1);
-    let (positions, tris) = grid(n);
+    let (positions, tris) = whitted::bench::scenes::curved_grid(n);
     eprintln!(
         "generating a {n}x{n} grid: {} vertices, {} triangles",
         positions.len(),
@@ -72,26 +71,6 @@ fn generate(dir: &Path, triangles: u64) -> Result<Vec<PathBuf>, Failure> {
         out.push(p);
     }
     Ok(out)
-}
-
-/// `n × n` quads (2·n² triangles) on a gently curved sheet.
-fn grid(n: u32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-    let mut v = Vec::with_capacity(((n + 1) * (n + 1)) as usize);
-    for j in 0..=n {
-        for i in 0..=n {
-            let (x, y) = (i as f32 / n as f32, j as f32 / n as f32);
-            v.push(Vec3::new(x, y, (x * 6.0).sin() * (y * 5.0).cos() * 0.1));
-        }
-    }
-    let mut f = Vec::with_capacity(2 * n as usize * n as usize);
-    for j in 0..n {
-        for i in 0..n {
-            let a = j * (n + 1) + i;
-            f.push([a, a + 1, a + n + 2]);
-            f.push([a, a + n + 2, a + n + 1]);
-        }
-    }
-    (v, f)
 }
 
 fn time_files(files: &[PathBuf], repeat: u32) -> Result<u8, Failure> {

@@ -8,14 +8,14 @@
 use crate::{Failure, input_error};
 use anyhow::{Context, anyhow};
 use clap::Args;
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::path::PathBuf;
+use std::time::Instant;
 use whitted::accel::TriangleBvh;
 use whitted::accel::wide::{
     Hit, MAX_TRIANGLES, TooManyTriangles, TraceOptions, Tracing, TriangleRay,
 };
-use whitted::io::mesh::{MeshFormat, obj, ply};
-use whitted::math::Vec3;
+use whitted::bench::ray_file::{read_rays, read_triangles};
+use whitted::bench::{median, mrays};
 
 #[derive(Args, Debug)]
 pub struct RaysArgs {
@@ -220,74 +220,6 @@ pub fn run_rays(args: RaysArgs) -> Result<u8, Failure> {
     Ok(0)
 }
 
-fn median(v: &mut [Duration]) -> Duration {
-    v.sort();
-    v[v.len() / 2]
-}
-
-fn mrays(n: usize, d: Duration) -> f64 {
-    n as f64 / d.as_secs_f64().max(1e-9) / 1e6
-}
-
 fn percent(a: usize, b: usize) -> f64 {
     100.0 * a as f64 / b.max(1) as f64
-}
-
-/// The file's triangles in file order, with nothing dropped or repaired (a zero-area
-/// triangle keeps its index and is simply never hit).
-fn read_triangles(path: &Path) -> anyhow::Result<Vec<[Vec3; 3]>> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let (mesh, _) = match MeshFormat::from_path(path) {
-        Some(MeshFormat::Ply) => ply::parse(path, &bytes)?,
-        Some(MeshFormat::Obj) => {
-            let mut warnings = Vec::new();
-            obj::parse_obj(path, &bytes, &mut |_, _| Vec::new(), &mut warnings)?
-        }
-        _ => {
-            return Err(anyhow!(
-                "{}: bench rays reads PLY or OBJ meshes (by extension)",
-                path.display()
-            ));
-        }
-    };
-    let n = mesh.positions.len();
-    if let Some((face, t)) = mesh
-        .triangles
-        .iter()
-        .enumerate()
-        .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
-    {
-        return Err(anyhow!(
-            "{}: triangle {face} uses vertex {:?}, but the file has {n} vertices",
-            path.display(),
-            t
-        ));
-    }
-    if mesh.triangles.is_empty() {
-        return Err(anyhow!("{}: the file has no triangles", path.display()));
-    }
-    Ok((0..mesh.triangles.len()).map(|i| mesh.corners(i)).collect())
-}
-
-fn read_rays(path: &Path) -> anyhow::Result<Vec<TriangleRay>> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    if bytes.len() % 32 != 0 {
-        return Err(anyhow!(
-            "{}: {} bytes is not a whole number of 32-byte rays",
-            path.display(),
-            bytes.len()
-        ));
-    }
-    Ok(bytes
-        .chunks_exact(32)
-        .map(|r| {
-            let f = |k: usize| f32::from_le_bytes(r[4 * k..4 * k + 4].try_into().unwrap());
-            TriangleRay {
-                origin: Vec3::new(f(0), f(1), f(2)),
-                dir: Vec3::new(f(3), f(4), f(5)),
-                t_min: f(6),
-                t_max: f(7),
-            }
-        })
-        .collect())
 }

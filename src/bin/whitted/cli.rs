@@ -68,5 +68,5 @@ pub struct RenderArgs {
     /// depth, normal, albedo, object-id, material-id, tree-depth, tests, shadow-rays.
     /// Repeatable.
     #[arg(long, value_name = "NAME")]
-    pub aov: Vec<whitted::render::aov::AovKind>,
+    pub aov: Vec<whitted::inspect::aov::AovKind>,
 }

@@ -7,9 +7,9 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 use whitted::accel::AccelKind;
+use whitted::inspect::aov::{AovKind, aov_paths, render_aovs, write_aov};
+use whitted::inspect::explain::{explain_pixel, to_dot, to_json, to_svg, to_text};
 use whitted::io::image_out::write_atomically;
-use whitted::render::aov::{AovKind, aov_paths, render_aovs, write_aov};
-use whitted::render::explain::{explain_pixel, to_dot, to_json, to_svg, to_text};
 use whitted::render::{RenderOptions, render};
 use whitted::scene::{Scene, SceneDesc};
 

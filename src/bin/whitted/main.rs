@@ -17,9 +17,9 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use whitted::io::{ImageFormat, load_scene_file, parse_scene, write_image};
+use whitted::io::{ImageFormat, write_image};
 use whitted::render::{RenderOptions, RenderOutput, render};
-use whitted::scene::{Scene, SceneDesc, default_scene_toml};
+use whitted::scene::{Scene, SceneDesc};
 
 /// Exit status for bad input (scene file, flags), as clap uses for bad flags.
 const EXIT_INPUT: u8 = 2;
@@ -110,16 +110,9 @@ fn format_error(e: &anyhow::Error) -> String {
 
 fn load(path: Option<&Path>) -> Result<SceneDesc, Failure> {
     let desc = match path {
-        // A model file (.obj, .ply, .gltf, .glb) instead of a scene: its own camera and
-        // lights, or a framing camera and a default light.
-        Some(p) if whitted::io::mesh::is_asset_path(p) => {
-            whitted::io::mesh::scene_from_asset(p).map_err(input_error)
-        }
-        Some(p) => load_scene_file(p).map_err(input_error),
-        None => {
-            parse_scene(default_scene_toml(), Path::new("<built-in scene>")).map_err(input_error)
-        }
-    }?;
+        Some(p) => whitted::io::load(p).map_err(input_error)?,
+        None => whitted::io::load_default(),
+    };
     for w in &desc.warnings {
         eprintln!("warning: {w}");
     }
@@ -206,20 +199,18 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
     }
 }
 
-/// The `--heatmap` pass: primitive tests per pixel, counted by tracing the image again.
+/// The `--heatmap` pass: the `tests` AOV (primitive and node tests per pixel, counted by
+/// tracing the image again) in false colour with its legend.
 fn write_heatmap(scene: &Scene, path: &Path, threads: Option<u32>) -> Result<(), Failure> {
-    use whitted::render::heatmap::{count_tests, heatmap_image};
+    use whitted::inspect::aov::{AovKind, render_aovs};
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0) as usize)
         .build()?;
-    let counts = pool.install(|| count_tests(scene));
-    write_image(path, &heatmap_image(&counts)).context("the heatmap was not saved")?;
-    eprintln!(
-        "wrote {} (primitive tests per pixel: mean {:.1}, max {})",
-        path.display(),
-        counts.mean(),
-        counts.max()
-    );
+    let aov = pool
+        .install(|| render_aovs(scene, &[AovKind::Tests]))
+        .remove(0);
+    write_image(path, &aov.false_color_image()).context("the heatmap was not saved")?;
+    eprintln!("wrote {} ({})", path.display(), aov.false_color().legend);
     Ok(())
 }
 

@@ -12,9 +12,9 @@ pub use error::SceneFileError;
 use crate::accel::AccelKind;
 use crate::camera::{Camera, CameraDesc, CameraError, CameraOptics};
 use crate::math::Vec3;
-use crate::render::adaptive::{self, Adaptive};
-use crate::render::filter::{Filter, FilterKind};
-use crate::render::sampler::SamplerKind;
+use crate::sampling::adaptive::{self, Adaptive};
+use crate::sampling::filter::{Filter, FilterKind};
+use crate::sampling::sampler::SamplerKind;
 use crate::scene::{MAX_PIXELS, RenderSettings, SceneDesc};
 use crate::shading::{
     AreaLight, AreaShape, DirectionalLight, ExtendedLight, Falloff, Light, PointLight, SpotLight,

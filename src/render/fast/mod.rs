@@ -29,7 +29,8 @@ pub mod lanes;
 
 use crate::camera::{CameraDesc, CameraError};
 use crate::math::{Ray, Vec3};
-use crate::render::{Image, RayStats};
+use crate::render::RayStats;
+use crate::sampling::Image;
 use crate::scene::Scene;
 use compiled::Compiled;
 use kernels::{StripJob, Workspace};

@@ -18,15 +18,16 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
 use whitted::accel::AccelKind;
 use whitted::camera::{Camera, CameraDesc};
+use whitted::inspect::aov::viridis;
+use whitted::inspect::aov::{AovKind, render_aovs};
+use whitted::inspect::explain::{explain_pixel, to_text};
 use whitted::io::image_out::write_atomically;
 use whitted::io::write_image;
 use whitted::math::Color;
-use whitted::render::aov::viridis;
-use whitted::render::explain::{explain_pixel, to_text};
 use whitted::render::fast::{FastRenderer, Frame, View};
-use whitted::render::film::decode_srgb;
-use whitted::render::heatmap::count_tests;
-use whitted::render::{Image, RenderOptions, render};
+use whitted::render::{RenderOptions, render};
+use whitted::sampling::Image;
+use whitted::sampling::film::decode_srgb;
 use whitted::scene::Scene;
 use winit::application::ApplicationHandler;
 use winit::dpi::{PhysicalPosition, PhysicalSize};
@@ -494,15 +495,17 @@ impl App {
                 let scene = self
                     .scalar_scene(width, height, 1)
                     .ok_or("the camera is degenerate")?;
-                let counts = count_tests(scene);
-                let max = counts.max().max(1);
+                // The `tests` AOV's primitive-test channel, scaled to its maximum.
+                let aov = render_aovs(scene, &[AovKind::Tests]).remove(0);
+                let counts: Vec<u64> = aov.raw.pixels.iter().map(|c| c.x as u64).collect();
+                let top = counts.iter().copied().max().unwrap_or(0);
                 let mut image = Image::new(width, height);
-                for (p, &n) in image.pixels.iter_mut().zip(&counts.tests) {
-                    let [r, g, b] = viridis(n as f32 / max as f32);
+                for (p, &n) in image.pixels.iter_mut().zip(&counts) {
+                    let [r, g, b] = viridis(n as f32 / top.max(1) as f32);
                     *p = Color::new(decode_srgb(r), decode_srgb(g), decode_srgb(b));
                 }
                 self.image = image;
-                self.stats.heat_max = counts.max();
+                self.stats.heat_max = top;
                 Ok(0)
             }
         }

@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 use whitted::math::Color;
-use whitted::render::film::encode_srgb;
+use whitted::sampling::film::encode_srgb;
 
 /// Entries of the linear → sRGB table over [0, 1]. Fine enough that the table agrees with
 /// [`encode_srgb`] to within one level everywhere (tested).

@@ -13,7 +13,7 @@
 
 use std::time::Duration;
 use whitted::math::Color;
-use whitted::render::Image;
+use whitted::sampling::Image;
 
 /// The smallest scale a moving frame drops to (1/8 of each side).
 pub const MIN_SCALE: f32 = 0.125;

@@ -21,14 +21,14 @@
 //! a swatch and number per id present; `normal` and `albedo` have none.
 
 use super::explain::centre_ray;
-use super::integrator::{MediumStack, RayKind, Recorder, Whitted};
-use super::{Image, RayStats};
 use crate::accel::TraversalStats;
-use crate::geometry::SurfaceInteraction;
+use crate::interaction::SurfaceInteraction;
 use crate::io::image_out::{ImageFormat, WriteError, write_atomically};
 use crate::io::write_image;
 use crate::math::{Color, Ray, Vec3};
-use crate::render::film::encode_srgb;
+use crate::render::{MediumStack, RayKind, RayStats, Recorder, Whitted};
+use crate::sampling::Image;
+use crate::sampling::film::{decode_srgb, encode_srgb};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::fmt;
@@ -183,7 +183,7 @@ fn pixel(
             capture: first_hit && n == 1,
             ..AovRecorder::default()
         };
-        super::renderer::for_each_primary_ray(scene, x, y, n, |ray| {
+        crate::render::renderer::for_each_primary_ray(scene, x, y, n, |ray| {
             stats.primary += 1;
             integrator.trace_with(ray, 0, &media, &mut stats, &mut rec);
         });
@@ -458,6 +458,23 @@ impl Aov {
     }
 }
 
+impl Aov {
+    /// The false-colour picture (legend strip included) as a linear image, so that every
+    /// image writer applies: the `--heatmap` output is the `tests` AOV drawn this way.
+    pub fn false_color_image(&self) -> Image {
+        let fc = self.false_color();
+        let mut img = Image::new(fc.width, fc.height);
+        for (p, rgb) in img.pixels.iter_mut().zip(fc.rgb.chunks_exact(3)) {
+            *p = Color::new(
+                decode_srgb(rgb[0]),
+                decode_srgb(rgb[1]),
+                decode_srgb(rgb[2]),
+            );
+        }
+        img
+    }
+}
+
 /// A number short enough for the legend's font.
 fn label(v: f32) -> String {
     if v == v.trunc() && v.abs() < 1e7 {
@@ -601,6 +618,78 @@ pub fn write_aov(aov: &Aov, dir: &Path) -> Result<(PathBuf, PathBuf, String), Wr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::accel::AccelKind;
+    use crate::geometry::Sphere;
+    use crate::render::{RenderOptions, render};
+    use crate::scene::SceneDesc;
+    use crate::shading::{Light, Material};
+
+    /// `n` small matte spheres in a row in front of the camera, one light: shadow rays
+    /// but no secondary rays.
+    fn spheres(n: usize, light: bool) -> Scene {
+        let mut d = SceneDesc::default();
+        d.render.width = 24;
+        d.render.height = 16;
+        let m = d.add_material(Material::colored(Color::splat(0.5)));
+        for i in 0..n {
+            let x = (i as f32 / n as f32 - 0.5) * 4.0;
+            d.add_object(Sphere::new(Vec3::new(x, 0.0, 0.0), 0.15), m);
+        }
+        if light {
+            d.lights
+                .push(Light::point(Vec3::new(0.0, 5.0, -5.0), Color::ONE));
+        }
+        Scene::build(d).expect("test scene builds")
+    }
+
+    /// The `tests` AOV's primitive-test channel, pixel by pixel.
+    fn primitive_tests(scene: &Scene) -> Vec<u64> {
+        let aov = render_aovs(scene, &[AovKind::Tests]).remove(0);
+        aov.raw.pixels.iter().map(|c| c.x as u64).collect()
+    }
+
+    #[test]
+    fn test_counts_match_the_render_and_brute_force_tests_everything() {
+        let scene = spheres(40, true);
+        for kind in [
+            AccelKind::None,
+            AccelKind::Bvh2,
+            AccelKind::Bvh,
+            AccelKind::Grid,
+        ] {
+            let scene = scene.clone().with_accel(kind);
+            let counts = primitive_tests(&scene);
+            let out = render(&scene, &RenderOptions::default());
+            let total: u64 = counts.iter().sum();
+            assert_eq!(total, out.stats.traversal.primitive_tests, "{kind}");
+        }
+        // No light, nothing but primary rays: brute force tests all 40 per pixel.
+        let dark = spheres(40, false).with_accel(AccelKind::None);
+        assert!(primitive_tests(&dark).iter().all(|&n| n == 40));
+    }
+
+    #[test]
+    fn bvh_heatmap_is_cooler_than_none() {
+        let scene = spheres(200, true);
+        let none = primitive_tests(&scene.clone().with_accel(AccelKind::None));
+        let bvh = primitive_tests(&scene.with_accel(AccelKind::Bvh));
+        let (n, b): (u64, u64) = (none.iter().sum(), bvh.iter().sum());
+        assert!(b * 10 < n, "{b} vs {n}");
+        // Every pixel is a miss or a hit with one shadow ray: at least 200 with none.
+        assert!(none.iter().all(|&n| n >= 200));
+    }
+
+    #[test]
+    fn the_heatmap_image_is_the_false_colour_picture() {
+        let scene = spheres(8, true);
+        let aov = render_aovs(&scene, &[AovKind::Tests]).remove(0);
+        let fc = aov.false_color();
+        let img = aov.false_color_image();
+        assert_eq!((img.width, img.height), (24, 16 + LEGEND_ROWS));
+        // sRGB bytes survive the round trip through linear colour.
+        assert_eq!(img.to_srgb8(), fc.rgb);
+    }
 
     #[test]
     fn names_round_trip() {

@@ -59,7 +59,11 @@ pub fn encode_srgb(linear: f32) -> u8 {
 
 /// sRGB 8-bit → linear.
 pub fn decode_srgb(v: u8) -> f32 {
-    let s = v as f32 / 255.0;
+    srgb_to_linear(v as f32 / 255.0)
+}
+
+/// The sRGB transfer function inverted, for values in [0, 1].
+pub fn srgb_to_linear(s: f32) -> f32 {
     if s <= 0.04045 {
         s / 12.92
     } else {

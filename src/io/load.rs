@@ -1,0 +1,59 @@
+//! One entry point for every input a user can name: a scene file, or a model file
+//! (`.obj`, `.ply`, `.gltf`, `.glb`) rendered on its own with its own camera and lights
+//! (or a framing camera and a default light). The format is chosen by the extension.
+
+use super::mesh::{MeshFileError, is_asset_path, scene_from_asset};
+use super::scene_file::{SceneFileError, load_scene_file, parse_scene};
+use crate::scene::SceneDesc;
+use crate::scene::default_scene_toml;
+use std::path::Path;
+
+/// Why [`load`] failed: the scene file's located error, or the model file's.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error(transparent)]
+    Scene(#[from] SceneFileError),
+    #[error(transparent)]
+    Model(#[from] MeshFileError),
+}
+
+/// Loads the scene at `path`: a model file by its extension, anything else as a TOML scene.
+pub fn load(path: &Path) -> Result<SceneDesc, LoadError> {
+    if is_asset_path(path) {
+        Ok(scene_from_asset(path)?)
+    } else {
+        Ok(load_scene_file(path)?)
+    }
+}
+
+/// The built-in default scene (what `whitted render` shows with no file).
+pub fn load_default() -> SceneDesc {
+    parse_scene(default_scene_toml(), Path::new("<built-in scene>"))
+        .expect("the built-in scene parses (tested)")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_scene_loads() {
+        let desc = load_default();
+        assert!(!desc.objects.is_empty());
+        assert!(!desc.lights.is_empty());
+    }
+
+    #[test]
+    fn a_missing_model_names_its_path() {
+        let e = load(Path::new("/nonexistent/dir/model.ply")).unwrap_err();
+        assert!(matches!(e, LoadError::Model(_)), "{e:?}");
+        assert!(e.to_string().contains("/nonexistent/dir/model.ply"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_scene_names_its_path() {
+        let e = load(Path::new("/nonexistent/dir/scene.toml")).unwrap_err();
+        assert!(matches!(e, LoadError::Scene(_)), "{e:?}");
+        assert!(e.to_string().contains("/nonexistent/dir/scene.toml"), "{e}");
+    }
+}
