@@ -109,6 +109,10 @@ pub struct SceneDesc {
     pub render: RenderSettings,
     pub camera: CameraDesc,
     pub materials: Vec<Material>,
+    /// Names of the first materials, in order (`[materials.NAME]` tables):
+    /// `materials[i]` is called `material_names[i]`. Materials after them (inline tables,
+    /// defaults, a mesh's own) have none.
+    pub material_names: Vec<String>,
     pub lights: Vec<Light>,
     pub objects: Vec<ObjectDesc>,
     pub meshes: Vec<MeshObjectDesc>,
@@ -128,6 +132,16 @@ impl SceneDesc {
     pub fn add_material(&mut self, m: Material) -> usize {
         self.materials.push(m);
         self.materials.len() - 1
+    }
+
+    /// The index of the material called `name`, if one is.
+    pub fn material_index(&self, name: &str) -> Option<usize> {
+        self.material_names.iter().position(|n| n == name)
+    }
+
+    /// The name of material `index`, if it has one.
+    pub fn material_name(&self, index: usize) -> Option<&str> {
+        self.material_names.get(index).map(String::as_str)
     }
 
     /// Adds an untransformed object.

@@ -52,6 +52,7 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<SceneDesc> {
     }
     let names = materials::read_named(&root)?;
     desc.materials = names.materials.clone();
+    desc.material_names = names.names.clone();
     if let Some(v) = root.get("lights") {
         for item in array(&src, v, "lights", "an array of tables ([[lights]])")? {
             match read_light(&Table::new(&src, item, "[[lights]] entry")?)? {

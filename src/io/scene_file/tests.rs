@@ -45,6 +45,26 @@ fn example_scenes_load() {
 }
 
 #[test]
+fn material_names_follow_the_file() {
+    let d = parse(&format!(
+        "{MINIMAL}\n[materials.zinc]\nior = 1.2\n[materials.amber]\nior = 1.7\n\
+         [[objects]]\ntype = \"sphere\"\ncenter = [0,0,0]\nradius = 1\nmaterial = \"amber\"\n\
+         [[objects]]\ntype = \"sphere\"\ncenter = [3,0,0]\nradius = 1\nmaterial = {{ ior = 2.0 }}\n"
+    ))
+    .unwrap();
+    // File order, not sorted: zinc is material 0.
+    assert_eq!(d.material_names, ["zinc", "amber"]);
+    assert_eq!(d.material_index("amber"), Some(1));
+    assert_eq!(d.objects[0].material, 1);
+    assert_eq!(d.materials[1].ior, 1.7);
+    // The inline table is the third material and has no name.
+    assert_eq!(d.objects[1].material, 2);
+    assert_eq!(d.materials[2].ior, 2.0);
+    assert_eq!(d.material_name(2), None);
+    assert_eq!(d.material_index("chrome"), None);
+}
+
+#[test]
 fn defaults_apply() {
     let d = parse(&format!(
         "{MINIMAL}\n[[objects]]\ntype = \"sphere\"\ncenter = [0,0,0]\nradius = 1\n"
