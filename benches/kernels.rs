@@ -2,9 +2,10 @@
 //! runs per node, ray-triangle (Möller–Trumbore) and ray-sphere, and closest-hit and
 //! any-hit traversal of every accelerator over a few thousand random triangles.
 //!
-//! `cargo bench --bench kernels` (all), `cargo bench --bench kernels -- traversal/closest/bvh`
-//! (one). Each iteration traces a batch of 1024 rays, so criterion's throughput is in rays
-//! (elements) per second.
+//! `cargo bench --features criterion --bench kernels` (all), `cargo bench --features
+//! criterion --bench kernels -- traversal/closest/bvh` (one; criterion is an optional
+//! dependency, so that `cargo test` does not compile it). Each iteration traces a batch of
+//! 1024 rays, so criterion's throughput is in rays (elements) per second.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;

@@ -197,7 +197,7 @@ class Scene:
         progress: Optional[Callable[[int, int], Any]] = None,
     ) -> Image:
         """Renders the scene (the CLI's pixels, bit for bit), the GIL released; Ctrl-C
-        raises KeyboardInterrupt; ``progress(tiles_done, tiles_total)`` is called while it runs."""
+        raises KeyboardInterrupt; ``progress(pixels_done, pixels_total)`` is called while it runs."""
     def explain(
         self,
         x: int,

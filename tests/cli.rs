@@ -131,6 +131,44 @@ fn validate_accepts_good_and_locates_bad() {
     assert!(stderr(&bad).contains("bad.toml:17:10"), "{}", stderr(&bad));
 }
 
+/// `validate` counts in the singular for one, and gives adaptive scenes the bounds of
+/// their samples per pixel: four corners up to the full (2^d + 1)² grid.
+#[test]
+fn validate_counts_in_words() {
+    let dir = temp_dir("validate-words");
+    std::fs::write(
+        dir.join("s.toml"),
+        GOOD.replace("height = 6", "height = 6\nsamples = 1"),
+    )
+    .unwrap();
+    let ok = whitted(&["validate", "s.toml"], &dir);
+    let out = String::from_utf8_lossy(&ok.stdout).into_owned();
+    assert!(
+        out.contains("(1 object, 1 light, 1 material, 8x6, 1 sample, depth "),
+        "{out}"
+    );
+    let two = GOOD.replace("height = 6", "height = 6\nsamples = 2")
+        + "\n[[lights]]\ntype = \"point\"\nposition = [3, 3, -3]\n";
+    std::fs::write(dir.join("two.toml"), two).unwrap();
+    let out =
+        String::from_utf8_lossy(&whitted(&["validate", "two.toml"], &dir).stdout).into_owned();
+    assert!(
+        out.contains(" 2 lights, ") && out.contains(" 2 samples, "),
+        "{out}"
+    );
+    let adaptive = GOOD.replace(
+        "height = 6",
+        "height = 6\nsamples = \"adaptive\"\nadaptive = { threshold = 0.05, max_depth = 2 }",
+    );
+    std::fs::write(dir.join("a.toml"), adaptive).unwrap();
+    let out = String::from_utf8_lossy(&whitted(&["validate", "a.toml"], &dir).stdout).into_owned();
+    // Depth 2: a 5 × 5 grid of points per pixel at most.
+    assert!(
+        out.contains("adaptive sampling: 4 to 25 samples per pixel (threshold 0.05, depth 2)"),
+        "{out}"
+    );
+}
+
 /// A reader that goes away (`whitted validate s.toml | head -c0`) ends the program
 /// quietly and successfully, not with a panic and a backtrace.
 #[test]

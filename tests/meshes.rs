@@ -1532,13 +1532,18 @@ fn render_command_takes_a_model_file_directly() {
     let g = octahedron_gltf(None);
     let glb_path = write(&d, "octa.glb", glb(&g.json, &g.bin));
     let mut lit = Vec::new();
+    // The background of a model rendered alone, in sRGB.
+    let bg = whitted::io::model::MODEL_BACKGROUND
+        .to_array()
+        .map(whitted::sampling::film::encode_srgb);
     for model in [&obj, &ply, &glb_path] {
         let out = d.join("out.png");
         let _ = std::fs::remove_file(&out);
+        // Without the ground plane, so that the corners show the background.
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_whitted"))
             .arg("render")
             .arg(model)
-            .args(["--width", "40", "--height", "30", "-o"])
+            .args(["--width", "40", "--height", "30", "--no-ground", "-o"])
             .arg(&out)
             .output()
             .unwrap();
@@ -1546,12 +1551,11 @@ fn render_command_takes_a_model_file_directly() {
         assert!(o.status.success(), "{model:?}: {err}");
         let img = image::open(&out).unwrap().to_rgb8();
         assert_eq!(img.dimensions(), (40, 30));
-        // Auto-framed: the model covers the centre, the background (0.05 grey, sRGB 63)
-        // the corners.
-        assert_eq!(img.get_pixel(0, 0).0, [63, 63, 63], "{model:?}");
+        // Auto-framed: the model covers the centre, the background the corners.
+        assert_eq!(img.get_pixel(0, 0).0, bg, "{model:?}");
         let centre = img.get_pixel(20, 15).0;
-        assert_ne!(centre, [63, 63, 63], "{model:?}: the model is framed");
-        lit.push(img.pixels().filter(|p| p.0 != [63, 63, 63]).count());
+        assert_ne!(centre, bg, "{model:?}: the model is framed");
+        lit.push(img.pixels().filter(|p| p.0 != bg).count());
     }
     // The same model, framed the same way from each format.
     assert!(lit.iter().all(|&n| n == lit[0] && n > 100), "{lit:?}");

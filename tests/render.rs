@@ -261,6 +261,39 @@ fn same_image_for_any_thread_count() {
     assert_eq!(one.stats.primary, 64 * 36 * 4);
 }
 
+/// Progress is counted in pixels: every call's count grows by whole tiles' pixels (16 × 16,
+/// the edge ones clipped), and the last one is the image's 40 × 20 pixels.
+#[test]
+fn progress_counts_pixels() {
+    let mut desc = one_pixel(1);
+    desc.render.width = 40;
+    desc.render.height = 20;
+    let scene = Scene::build(desc).unwrap();
+    let seen = std::sync::Mutex::new(Vec::new());
+    let progress = |done: usize, total: usize| seen.lock().unwrap().push((done, total));
+    let out = render(
+        &scene,
+        &RenderOptions {
+            threads: Some(1),
+            progress: Some(&progress),
+            ..Default::default()
+        },
+    );
+    assert!(out.complete);
+    let seen = seen.into_inner().unwrap();
+    // 3 × 2 tiles: widths 16, 16, 8 and heights 16, 4.
+    assert_eq!(seen.len(), 6);
+    assert!(seen.iter().all(|&(_, total)| total == 800));
+    let mut done: Vec<usize> = seen.iter().map(|s| s.0).collect();
+    done.sort_unstable();
+    assert_eq!(done.last(), Some(&800));
+    let mut steps: Vec<usize> = std::iter::once(done[0])
+        .chain(done.windows(2).map(|w| w[1] - w[0]))
+        .collect();
+    steps.sort_unstable();
+    assert_eq!(steps, [32, 64, 64, 128, 256, 256]);
+}
+
 #[test]
 fn every_example_scene_renders() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");

@@ -382,11 +382,12 @@ fn viewer_opens_draws_the_render_reacts_to_input_and_closes() {
         (d0 - d1).abs() < 1e-3 * d0,
         "orbit keeps the distance: {d0} → {d1}"
     );
-    // 30 pixels at 0.3° each: a 9° turn, a chord of 2·d·sin(4.5°) = 0.157·d.
+    // 30 pixels of a window 96 wide, 180° for the width: a 56.25° turn, a chord of
+    // 2·d·sin(28.125°) = 0.943·d.
     let chord = (cam1.position - cam0.position).length();
     assert!(
-        (chord / d0 - 0.157).abs() < 0.01,
-        "the drag turned the eye by 9°: chord {chord} at distance {d0}"
+        (chord / d0 - 0.943).abs() < 0.01,
+        "the drag turned the eye by 56.25°: chord {chord} at distance {d0}"
     );
 
     // 3. W flies forward: eye and look_at move together, along the view direction.

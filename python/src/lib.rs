@@ -341,7 +341,7 @@ impl PyScene {
     ///
     /// The GIL is released while rendering. Ctrl-C (``KeyboardInterrupt``) stops the
     /// render within a tile and is raised. ``progress``, if given, is called from this
-    /// thread as ``progress(tiles_done, tiles_total)`` while the render goes on; an
+    /// thread as ``progress(pixels_done, pixels_total)`` (after each tile) while the render goes on; an
     /// exception it raises stops the render and is raised.
     #[pyo3(signature = (*, width = None, height = None, samples = None, max_depth = None, threads = None, progress = None))]
     #[allow(clippy::too_many_arguments)]

@@ -158,7 +158,7 @@ def test_progress_reaches_the_end_and_can_stop_it():
     scene.render(width=320, height=180, samples=1, progress=lambda d, t: calls.append((d, t)))
     assert calls, "progress was never called"
     total = calls[-1][1]
-    assert total == 20 * 12  # 16-pixel tiles
+    assert total == 320 * 180  # pixels, reported after each 16-pixel tile
     assert calls[-1][0] == total
     assert all(a[0] <= b[0] for a, b in zip(calls, calls[1:]))
 
@@ -214,8 +214,9 @@ def test_ctrl_c_stops_the_render():
 
 def test_a_model_file_renders():
     scene = whitted.Scene.load(SCENES / "models" / "ico.obj")
-    assert scene.objects[0].type == "mesh"
+    # The ground plane put under a model rendered alone comes first, then the model.
+    assert [o.type for o in scene.objects] == ["plane", "mesh"]
     assert scene.render(width=32, height=24).array.shape == (24, 32, 3)
     ids = scene.aov("object-id", width=32, height=24)[..., 0]
-    # The framing camera puts the model in the middle, the backdrop around it.
-    assert ids[12, 16] == 0 and ids[0, 0] == -1
+    # The framing camera puts the model in the middle, the backdrop above the horizon.
+    assert ids[12, 16] == 1 and ids[0, 0] == -1

@@ -4,7 +4,7 @@
 //!
 //! | name | EXR channels (R, G, B), raw | PNG |
 //! |---|---|---|
-//! | `depth` | `t` of the primary hit, the distance from the eye; `+inf` for a miss | viridis, nearest hit yellow, farthest purple; miss black |
+//! | `depth` | `t` of the primary hit, the distance from the eye; `+inf` for a miss | viridis on a log scale from the nearest hit (yellow) to the 95th percentile of the hits (purple; farther ones clamped to it), so an infinite ground plane does not flatten the scene's objects into one colour; miss black |
 //! | `normal` | world geometric normal (x, y, z), pointing out of the solid; 0 for a miss | `(n + 1) / 2` per channel, no sRGB curve; miss black |
 //! | `albedo` | surface colour `O` at the primary hit (linear); 0 for a miss | `O`, sRGB-encoded; miss black |
 //! | `object-id` | object index (scene-file order) in all three; −1 for a miss | one hue per id; miss black; legend swatches |
@@ -314,31 +314,64 @@ pub fn id_color(id: u32) -> [u8; 3] {
 pub struct Range {
     pub min: f32,
     pub max: f32,
+    /// Mapped on a log scale (depth): equal ratios of distance get equal steps of colour.
+    pub log: bool,
 }
+
+/// The share of depth hits below the far end of the depth AOV's colour scale.
+pub const DEPTH_PERCENTILE: f32 = 0.95;
 
 impl Range {
     fn of(values: impl Iterator<Item = f32>, from_zero: bool) -> Range {
         let mut r = Range {
             min: if from_zero { 0.0 } else { f32::INFINITY },
             max: if from_zero { 0.0 } else { f32::NEG_INFINITY },
+            log: false,
         };
         for v in values.filter(|v| v.is_finite()) {
             r.min = r.min.min(v);
             r.max = r.max.max(v);
         }
         if r.min > r.max {
-            r = Range { min: 0.0, max: 0.0 };
+            r = Range {
+                min: 0.0,
+                max: 0.0,
+                log: false,
+            };
         }
         r
     }
 
-    /// `v` mapped to [0, 1]; an empty range maps everything to 0.
-    fn unit(&self, v: f32) -> f32 {
-        if self.max > self.min {
-            (v - self.min) / (self.max - self.min)
-        } else {
-            0.0
+    /// The depth scale: from the nearest hit to the [`DEPTH_PERCENTILE`] of the hits, on
+    /// a log scale when every depth is positive (the few pixels of an infinite plane near
+    /// the horizon would otherwise squeeze everything else into one colour).
+    fn depth(values: impl Iterator<Item = f32>) -> Range {
+        let mut v: Vec<f32> = values.filter(|v| v.is_finite()).collect();
+        if v.is_empty() {
+            return Range::of(std::iter::empty(), false);
         }
+        v.sort_unstable_by(f32::total_cmp);
+        let k = ((v.len() - 1) as f32 * DEPTH_PERCENTILE).round() as usize;
+        let (min, max) = (v[0], v[k.min(v.len() - 1)]);
+        Range {
+            min,
+            max,
+            log: min > 0.0,
+        }
+    }
+
+    /// `v` mapped to [0, 1]; an empty range maps everything to 0.
+    /// Values outside the range are clamped to its ends.
+    fn unit(&self, v: f32) -> f32 {
+        if self.max.partial_cmp(&self.min) != Some(std::cmp::Ordering::Greater) {
+            return 0.0;
+        }
+        let u = if self.log {
+            (v.max(self.min) / self.min).ln() / (self.max / self.min).ln()
+        } else {
+            (v - self.min) / (self.max - self.min)
+        };
+        u.clamp(0.0, 1.0)
     }
 }
 
@@ -367,7 +400,7 @@ impl Aov {
     pub fn range(&self) -> Option<Range> {
         let values = self.raw.pixels.iter().filter_map(|&c| self.scalar(c));
         match self.kind {
-            AovKind::Depth => Some(Range::of(values, false)),
+            AovKind::Depth => Some(Range::depth(values)),
             AovKind::TreeDepth | AovKind::Tests | AovKind::ShadowRays => {
                 Some(Range::of(values, true))
             }
@@ -409,9 +442,15 @@ impl Aov {
                 let strip = gradient_strip(w, r, |s| viridis(1.0 - s));
                 rgb.extend(strip);
                 format!(
-                    "depth: distance from the eye, viridis from {} (nearest, yellow) to {} (farthest, purple); black: no hit",
+                    "depth: distance from the eye, viridis from {} (nearest, yellow) to {} ({}, purple){}; black: no hit",
                     label(r.min),
-                    label(r.max)
+                    label(r.max),
+                    if r.log {
+                        "95th percentile of the hits, farther ones clamped"
+                    } else {
+                        "farthest"
+                    },
+                    if r.log { ", log scale" } else { "" }
                 )
             }
             (kind, Some(r)) => {
@@ -712,6 +751,33 @@ mod tests {
         // Halfway between stops 0 and 1: (68+71)/2 = 69.5 → 70, (1+44)/2 = 22.5 → 23.
         assert_eq!(viridis(0.0625), [70, 23, 103]);
         assert_eq!(viridis(f32::NAN), viridis(0.0));
+    }
+
+    #[test]
+    fn depth_scale_is_logarithmic_up_to_the_95th_percentile() {
+        // 1, 2, …, 100 and misses: the 95th percentile of the hundred is the value at
+        // index round(99 · 0.95) = 94, that is 95.
+        let values = (1..=100).map(|v| v as f32).chain([f32::INFINITY]);
+        let r = Range::depth(values);
+        assert_eq!(
+            r,
+            Range {
+                min: 1.0,
+                max: 95.0,
+                log: true
+            }
+        );
+        assert_eq!(r.unit(1.0), 0.0);
+        assert_eq!(r.unit(95.0), 1.0);
+        // Farther than the percentile: clamped to the far end.
+        assert_eq!(r.unit(3561.0), 1.0);
+        // Log scale: the geometric mean is halfway.
+        assert!((r.unit(95f32.sqrt()) - 0.5).abs() < 1e-6);
+        // A linear scale to the farthest hit would have put 10 at 9/3560 of the way.
+        assert!((r.unit(10.0) - 10f32.ln() / 95f32.ln()).abs() < 1e-6);
+        // Depths at zero (the eye on a surface) keep a linear scale.
+        let r = Range::depth([0.0, 2.0].into_iter());
+        assert!(!r.log && r.unit(1.0) == 0.5);
     }
 
     #[test]

@@ -1,8 +1,10 @@
 //! One entry point for every input a user can name: a scene file, or a model file
-//! (`.obj`, `.ply`, `.gltf`, `.glb`) rendered on its own with its own camera and lights
-//! (or a framing camera and a default light). The format is chosen by the extension.
+//! (`.obj`, `.ply`, `.gltf`, `.glb`) rendered on its own in a scene made to show it
+//! ([`super::model`]: its camera or a framing one, a ground plane, its lights or a key and
+//! a fill light, a few samples). The format is chosen by the extension.
 
-use super::mesh::{MeshFileError, is_asset_path, scene_from_asset};
+use super::mesh::{MeshFileError, is_asset_path};
+use super::model::{ModelSetup, scene_from_model};
 use super::scene_file::{SceneFileError, load_scene_file, parse_scene};
 use crate::scene::SceneDesc;
 use crate::scene::default_scene_toml;
@@ -19,8 +21,13 @@ pub enum LoadError {
 
 /// Loads the scene at `path`: a model file by its extension, anything else as a TOML scene.
 pub fn load(path: &Path) -> Result<SceneDesc, LoadError> {
+    load_with(path, &ModelSetup::default())
+}
+
+/// [`load`], with a model file's scene made as `setup` says.
+pub fn load_with(path: &Path, setup: &ModelSetup) -> Result<SceneDesc, LoadError> {
     if is_asset_path(path) {
-        Ok(scene_from_asset(path)?)
+        Ok(scene_from_model(path, setup)?)
     } else {
         Ok(load_scene_file(path)?)
     }

@@ -4,8 +4,9 @@
 pub mod image_out;
 pub mod load;
 pub mod mesh;
+pub mod model;
 pub mod scene_file;
 
 pub use image_out::{ImageFormat, WriteError, write_image};
-pub use load::{LoadError, load, load_default};
+pub use load::{LoadError, load, load_default, load_with};
 pub use scene_file::{SceneFileError, load_scene_file, parse_scene};

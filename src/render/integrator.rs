@@ -167,6 +167,9 @@ pub trait Recorder {
     /// The ambient term `k_a·O·I_a`.
     #[inline(always)]
     fn ambient(&mut self, _term: Color) {}
+    /// The material's own emission, when it has one (after `ambient`).
+    #[inline(always)]
+    fn emission(&mut self, _term: Color) {}
     /// Light number `index` at the current hit.
     #[inline(always)]
     fn light(&mut self, _index: usize, _event: LightEvent<'_>) {}
@@ -350,6 +353,10 @@ impl<'a> Whitted<'a> {
         let v = -ray.dir;
         let mut color = o * scene.settings.ambient * m.ambient;
         rec.ambient(color);
+        if m.emission != Color::ZERO {
+            color += m.emission;
+            rec.emission(m.emission);
+        }
 
         let p_out = offset_origin(hit.shadow_point, n_geo, scene.spawn_scale());
         let mut light = |index: usize, sample: Option<LightSample>, color: &mut Color| {

@@ -27,7 +27,8 @@ use std::time::{Duration, Instant};
 /// Tile edge in pixels.
 pub const TILE: u32 = 16;
 
-/// Told how far the render is: `(tiles done, tiles in all)`. Called from worker threads.
+/// Told how far the render is: `(pixels done, pixels in all)`, after each tile. Called
+/// from worker threads.
 pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
 
 #[derive(Default)]
@@ -84,7 +85,7 @@ fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
         .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| (tx * tile, ty * tile)))
         .collect();
     let done = AtomicUsize::new(0);
-    let total = tiles.len();
+    let total = w as usize * h as usize;
     let results: Vec<Option<TileResult>> = tiles
         .par_iter()
         .map(|&(x0, y0)| {
@@ -93,7 +94,8 @@ fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
             }
             let rect = (x0, y0, (x0 + tile).min(w), (y0 + tile).min(h));
             let (out, stats) = render_tile(scene, rect);
-            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            let pixels = ((rect.2 - x0) * (rect.3 - y0)) as usize;
+            let n = done.fetch_add(pixels, Ordering::Relaxed) + pixels;
             if let Some(p) = options.progress {
                 p(n, total);
             }

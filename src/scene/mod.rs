@@ -45,6 +45,11 @@ pub enum BuildError {
     UnboundedMotion { object: usize },
 }
 
+/// Two surfaces closer than this many times the scene's scale along a ray are one place
+/// (see [`Scene::intersect`]): a little above the rounding of hit points and below the
+/// offset given to secondary rays' origins.
+pub const COINCIDENT: f32 = 1.0 / 65536.0;
+
 /// The largest coordinate magnitude among the bounded objects, the camera and the planes'
 /// points: rounding errors of hit points scale with it.
 fn spawn_scale(bounds: &Aabb, camera: &crate::camera::CameraDesc, planes: &[Primitive]) -> f32 {
@@ -522,6 +527,13 @@ impl Scene {
 
     /// The closest hit with `0 < t < t_max`; none for a ray that is not finite
     /// ([`Ray::is_finite`]), whatever the accelerator.
+    ///
+    /// Coincident surfaces: where a transparent surface is the closest hit and an opaque
+    /// one lies within [`COINCIDENT`] × the scene's scale of it along the ray (a glass
+    /// box standing flush on a floor), the opaque one is the hit. Which of two surfaces
+    /// at one place comes first would otherwise be decided by rounding, pixel by pixel:
+    /// speckle. Rays inside the glass then see the floor through it, rather than leaving
+    /// the glass at the floor and missing the floor under them.
     #[inline]
     pub fn intersect(
         &self,
@@ -529,10 +541,77 @@ impl Scene {
         t_max: f32,
         stats: &mut TraversalStats,
     ) -> Option<SurfaceInteraction> {
+        let hit = self.nearest(ray, t_max, stats, |_| true)?;
+        if !self.is_transparent(hit.primitive) {
+            return Some(hit);
+        }
+        Some(self.opaque_beside(ray, &hit, t_max, stats).unwrap_or(hit))
+    }
+
+    /// Whether primitive `i`'s material is transparent.
+    #[inline]
+    fn is_transparent(&self, i: u32) -> bool {
+        let m = self.primitives[i as usize].material as usize;
+        self.materials.get(m).is_some_and(Material::is_transparent)
+    }
+
+    /// An opaque surface within [`COINCIDENT`] × the scene's scale of the transparent hit
+    /// `hit` of `ray`: the closest opaque one of the stretch, looked for forwards and then
+    /// backwards (the wide BVH tests mesh triangles in blocks, whatever their material,
+    /// so a transparent triangle of a block can hide one side of the stretch).
+    #[cold]
+    fn opaque_beside(
+        &self,
+        ray: &Ray,
+        hit: &SurfaceInteraction,
+        t_max: f32,
+        stats: &mut TraversalStats,
+    ) -> Option<SurfaceInteraction> {
+        let d = COINCIDENT * self.spawn_scale / ray.dir.length();
+        let (start, end) = ((hit.t - d).max(0.0), (hit.t + d).min(t_max));
+        if !(d.is_finite() && end > start) {
+            return None;
+        }
+        let opaque = |i: u32| !self.is_transparent(i);
+        let forward = Ray {
+            origin: ray.at(start),
+            ..*ray
+        };
+        if let Some(h) = self.nearest(&forward, end - start, stats, opaque)
+            && opaque(h.primitive)
+        {
+            return Some(SurfaceInteraction {
+                t: start + h.t,
+                ..h
+            });
+        }
+        let backward = Ray {
+            origin: ray.at(end),
+            dir: -ray.dir,
+            time: ray.time,
+        };
+        let h = self.nearest(&backward, end - start, stats, opaque)?;
+        opaque(h.primitive).then_some(SurfaceInteraction { t: end - h.t, ..h })
+    }
+
+    /// The closest hit among the items `keep` accepts (triangles the wide BVH tests in
+    /// blocks are not asked), as [`Scene::intersect`] without its rule for coincident
+    /// surfaces.
+    #[inline]
+    fn nearest(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        stats: &mut TraversalStats,
+        keep: impl Fn(u32) -> bool,
+    ) -> Option<SurfaceInteraction> {
         let mut best = None;
         let prims = &self.primitives;
         let c = if self.moving.is_empty() {
             self.accel.closest(ray, t_max, stats, |i, t_max| {
+                if !keep(i) {
+                    return None;
+                }
                 let hit = prims[i as usize].intersect(ray, t_max)?;
                 best = Some((i, hit));
                 Some(hit.t)
@@ -540,6 +619,9 @@ impl Scene {
         } else {
             let start = self.moving_start;
             self.accel.closest(ray, t_max, stats, |i, t_max| {
+                if !keep(i) {
+                    return None;
+                }
                 let k = i as usize;
                 if k < start {
                     let hit = prims[k].intersect(ray, t_max)?;
@@ -560,6 +642,9 @@ impl Scene {
         }
         let mut t_max = c.t;
         for (i, p) in prims.iter().enumerate().skip(self.items) {
+            if !keep(i as u32) {
+                continue;
+            }
             stats.primitive_tests += 1;
             if let Some(hit) = p.intersect(ray, t_max) {
                 t_max = hit.t;

@@ -14,6 +14,7 @@
 //! | `ior` | number > 0 | 1.0 | index of refraction |
 //! | `fresnel` | `false`, `true` (exact), `"schlick"` | false | reflection/transmission weights from the dielectric Fresnel terms |
 //! | `absorption` | `{ color = [r, g, b], distance = d }` | none | Beer–Lambert inside the object: `color` is what is left after `d` |
+//! | `emission` | [r, g, b], each ≥ 0 | [0, 0, 0] | light the surface gives off itself, added to its local colour (it lights nothing else: it is no light source) |
 //!
 //! With `fresnel`, at each hit `k_s = F(θ, n₁, n₂)` and `k_t = transmission·(1 − F)`
 //! (`transmission > 0` still marks the object transparent); `reflection` must not be
@@ -37,6 +38,9 @@ pub struct Material {
     pub fresnel: FresnelMode,
     /// Beer–Lambert coefficient σ per unit distance inside the object (zero: clear).
     pub absorption: Color,
+    /// Radiance the surface emits towards the eye, added to its local (Phong) colour
+    /// whatever the lights (glTF's `emissiveFactor`); zero for most materials.
+    pub emission: Color,
 }
 
 /// How reflection and transmission weights are chosen.
@@ -64,6 +68,7 @@ impl Default for Material {
             ior: 1.0,
             fresnel: FresnelMode::Off,
             absorption: Color::ZERO,
+            emission: Color::ZERO,
         }
     }
 }

@@ -15,7 +15,7 @@
 
 use super::Texture;
 use crate::math::{Color, Vec3};
-use glam::Vec2;
+use glam::{Affine2, Vec2};
 use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -50,6 +50,9 @@ pub struct Pattern {
     pub size: f32,
     /// The image of a [`PatternKind::Texture`] pattern; `None` for every other kind.
     pub texture: Option<Arc<Texture>>,
+    /// Applied to the hit's uv before the image is looked up (glTF's
+    /// `KHR_texture_transform`); `None`: the uv as it is.
+    pub uv_transform: Option<Affine2>,
 }
 
 impl Pattern {
@@ -59,6 +62,7 @@ impl Pattern {
             colors: [c, c],
             size: 1.0,
             texture: None,
+            uv_transform: None,
         }
     }
 
@@ -69,6 +73,7 @@ impl Pattern {
             colors: [tint, tint],
             size: 1.0,
             texture: Some(texture),
+            uv_transform: None,
         }
     }
 
@@ -80,6 +85,7 @@ impl Pattern {
             colors,
             size,
             texture: None,
+            uv_transform: None,
         }
     }
 
@@ -87,7 +93,10 @@ impl Pattern {
     #[inline]
     pub fn color_at_uv(&self, p: Vec3, n: Vec3, uv: Vec2) -> Color {
         match (&self.texture, self.kind) {
-            (Some(t), PatternKind::Texture) => t.sample(uv) * self.colors[0],
+            (Some(t), PatternKind::Texture) => {
+                let uv = self.uv_transform.map_or(uv, |a| a.transform_point2(uv));
+                t.sample(uv) * self.colors[0]
+            }
             _ => self.color_at(p, n),
         }
     }

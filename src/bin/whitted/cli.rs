@@ -18,7 +18,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Render a scene file (or the built-in scene) to an image.
+    /// Render a scene file, a model file (.obj, .ply, .gltf, .glb) or the built-in scene to
+    /// an image.
     Render(RenderArgs),
     /// Check a scene file without rendering it.
     Validate {
@@ -31,11 +32,26 @@ pub enum Command {
     Bench(crate::bench::BenchArgs),
     /// Open a window and fly through a scene, ray traced interactively (H for the keys).
     View(crate::view::ViewArgs),
+    /// Print what a model or scene file holds: triangles, bounds, materials, cameras,
+    /// lights, and what was ignored.
+    Info {
+        /// A model file (.obj, .ply, .gltf, .glb) or a scene file (TOML).
+        file: PathBuf,
+    },
+    /// Print a shell completion script: `whitted completions bash > ~/.local/share/bash-completion/completions/whitted`.
+    Completions {
+        /// bash, zsh, fish, elvish or powershell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff): `whitted man > ~/.local/share/man/man1/whitted.1`.
+    Man,
 }
 
 #[derive(Args, Debug, Default)]
 pub struct RenderArgs {
-    /// The scene file (TOML); the built-in default scene if omitted.
+    /// The scene file (TOML) or a model file (.obj, .ply, .gltf, .glb; rendered on a
+    /// ground plane under a key and a fill light unless it brings its own); the built-in
+    /// default scene if omitted.
     pub scene: Option<PathBuf>,
     /// Output image: .png, .ppm (8-bit sRGB) or .exr, .pfm (32-bit float, linear).
     #[arg(short, long, default_value = "render.png")]
@@ -69,4 +85,14 @@ pub struct RenderArgs {
     /// Repeatable.
     #[arg(long, value_name = "NAME")]
     pub aov: Vec<whitted::inspect::aov::AovKind>,
+    /// A model file: no ground plane under it.
+    #[arg(long)]
+    pub no_ground: bool,
+    /// A model file: frame it with a camera of its own even if the file has a camera.
+    #[arg(long)]
+    pub frame: bool,
+    /// A model file: when to add the key and fill lights: auto (when the file has no
+    /// lights; the default), always, never.
+    #[arg(long, value_name = "WHEN")]
+    pub studio_lights: Option<whitted::io::model::StudioLights>,
 }

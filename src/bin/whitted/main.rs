@@ -7,6 +7,7 @@ mod bench_load;
 mod bench_rays;
 mod cli;
 mod explain;
+mod info;
 mod view;
 
 use anyhow::Context;
@@ -17,6 +18,7 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
+use whitted::io::model::ModelSetup;
 use whitted::io::{ImageFormat, write_image};
 use whitted::render::{RenderOptions, RenderOutput, render};
 use whitted::scene::{Scene, SceneDesc};
@@ -62,6 +64,19 @@ fn main() -> ExitCode {
         Some(Command::Explain(args)) => explain::run_explain(args),
         Some(Command::Bench(args)) => bench::run_bench(args),
         Some(Command::View(args)) => view::run_view(args),
+        Some(Command::Info { file }) => info::run_info(&file),
+        Some(Command::Completions { shell }) => {
+            let mut cmd = <Cli as clap::CommandFactory>::command();
+            clap_complete::generate(shell, &mut cmd, "whitted", &mut std::io::stdout());
+            Ok(0)
+        }
+        Some(Command::Man) => {
+            let cmd = <Cli as clap::CommandFactory>::command();
+            clap_mangen::Man::new(cmd)
+                .render(&mut std::io::stdout())
+                .map(|_| 0)
+                .map_err(Failure::from)
+        }
     };
     match result {
         Ok(code) => ExitCode::from(code),
@@ -109,8 +124,15 @@ fn format_error(e: &anyhow::Error) -> String {
 }
 
 fn load(path: Option<&Path>) -> Result<SceneDesc, Failure> {
+    load_with(path, &ModelSetup::default())
+}
+
+/// [`load`], with a model file's scene made as `setup` says.
+fn load_with(path: Option<&Path>, setup: &ModelSetup) -> Result<SceneDesc, Failure> {
     let desc = match path {
-        Some(p) => whitted::io::load(p).map_err(input_error)?,
+        // A model file (.obj, .ply, .gltf, .glb) gets a scene made around it (camera,
+        // ground, lights, samples; see whitted::io::model).
+        Some(p) => whitted::io::load_with(p, setup).map_err(input_error)?,
         None => whitted::io::load_default(),
     };
     for w in &desc.warnings {
@@ -123,18 +145,45 @@ fn run_validate(path: &Path) -> Result<u8, Failure> {
     let desc = load(Some(path))?;
     let scene =
         Scene::build(desc).map_err(|e| input_error(anyhow::anyhow!("{}: {e}", path.display())))?;
-    println!(
-        "{}: ok ({} objects, {} lights, {} materials, {}x{}, {} samples, depth {})",
-        path.display(),
-        scene.object_names.len(),
-        scene.lights.len() + scene.extended_lights.len(),
-        scene.materials.len(),
-        scene.settings.width,
-        scene.settings.height,
-        scene.settings.samples,
-        scene.settings.max_depth,
-    );
+    println!("{}: ok ({})", path.display(), validate_summary(&scene));
     Ok(0)
+}
+
+/// `n` and the noun, singular for one: `1 light`, `2 lights`.
+fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
+/// What `validate` says about a scene that builds: counts, size, sampling, depth.
+fn validate_summary(scene: &Scene) -> String {
+    let set = &scene.settings;
+    let sampling = match &set.adaptive {
+        // Each pixel's four corners are traced (shared with its neighbours); a pixel
+        // subdivided to the full depth traces every point of its (2^d + 1)² grid.
+        Some(a) => {
+            let side = (1u64 << a.max_depth.min(whitted::sampling::adaptive::MAX_DEPTH)) + 1;
+            format!(
+                "adaptive sampling: 4 to {} samples per pixel (threshold {}, depth {})",
+                side * side,
+                a.threshold,
+                a.max_depth
+            )
+        }
+        None => count(set.samples as usize, "sample", "samples"),
+    };
+    format!(
+        "{}, {}, {}, {}x{}, {sampling}, depth {}",
+        count(scene.object_names.len(), "object", "objects"),
+        count(
+            scene.lights.len() + scene.extended_lights.len(),
+            "light",
+            "lights"
+        ),
+        count(scene.materials.len(), "material", "materials"),
+        set.width,
+        set.height,
+        set.max_depth,
+    )
 }
 
 fn run_render(args: RenderArgs) -> Result<u8, Failure> {
@@ -144,7 +193,8 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
         ImageFormat::from_path(h).map_err(input_error)?;
     }
     explain::check_aovs(&args.aov, &args.output)?;
-    let mut desc = load(args.scene.as_deref())?;
+    let setup = model_setup(&args)?;
+    let mut desc = load_with(args.scene.as_deref(), &setup)?;
     let r = &mut desc.render;
     r.width = args.width.unwrap_or(r.width);
     r.height = args.height.unwrap_or(r.height);
@@ -199,6 +249,31 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
     }
 }
 
+/// The model flags of `render`, refused for a scene file (which sets all of that itself).
+fn model_setup(args: &RenderArgs) -> Result<ModelSetup, Failure> {
+    let is_model = args
+        .scene
+        .as_deref()
+        .is_some_and(whitted::io::mesh::is_asset_path);
+    let given = [
+        (args.no_ground, "--no-ground"),
+        (args.frame, "--frame"),
+        (args.studio_lights.is_some(), "--studio-lights"),
+    ];
+    if let Some((_, flag)) = given.iter().find(|g| g.0 && !is_model) {
+        return Err(input_error(anyhow::anyhow!(
+            "{flag} is for model files (.obj, .ply, .gltf, .glb); a scene file sets its own ground, lights and camera"
+        )));
+    }
+    let d = ModelSetup::default();
+    Ok(ModelSetup {
+        ground: !args.no_ground,
+        frame: args.frame,
+        studio_lights: args.studio_lights.unwrap_or(d.studio_lights),
+        samples: d.samples,
+    })
+}
+
 /// The `--heatmap` pass: the `tests` AOV (primitive and node tests per pixel, counted by
 /// tracing the image again) in false colour with its legend.
 fn write_heatmap(scene: &Scene, path: &Path, threads: Option<u32>) -> Result<(), Failure> {
@@ -221,12 +296,33 @@ fn progress_bar() -> Option<ProgressBar> {
     let bar = ProgressBar::new(1);
     bar.set_style(
         ProgressStyle::with_template(
-            "{spinner} rendering [{bar:40}] {percent:>3}% {elapsed} (eta {eta})",
+            "{spinner} rendering [{bar:40}] {percent:>3}% {elapsed} (eta {work_eta})",
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .with_key(
+            "work_eta",
+            |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let eta = eta(s.elapsed(), s.pos(), s.len().unwrap_or(0));
+                let _ = match eta {
+                    Some(t) => write!(w, "{}s", t.as_secs_f64().round()),
+                    None => write!(w, "-"),
+                };
+            },
+        )
         .progress_chars("=> "),
     );
     Some(bar)
+}
+
+/// Time left at the mean rate so far: `elapsed · (total − done) / done`, with `done` and
+/// `total` in pixels (tiles differ in cost and finish in bursts; the pixels rendered
+/// since the start average them out). `None` until a hundredth of the image is done.
+fn eta(elapsed: std::time::Duration, done: u64, total: u64) -> Option<std::time::Duration> {
+    if total == 0 || done == 0 || done * 100 < total {
+        return None;
+    }
+    let left = total.saturating_sub(done) as f64;
+    Some(elapsed.mul_f64(left / done as f64))
 }
 
 fn summary(scene: &Scene, out: &RenderOutput) -> String {
@@ -281,4 +377,33 @@ fn summary(scene: &Scene, out: &RenderOutput) -> String {
         m(s.traversal.nodes),
         s.total_rays() as f64 / secs.max(1e-9) / 1e6,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn eta_follows_the_pixels_done() {
+        // A quarter of 1000 pixels in 3 s: the other three quarters take 9 s.
+        assert_eq!(
+            eta(Duration::from_secs(3), 250, 1000),
+            Some(Duration::from_secs(9))
+        );
+        assert_eq!(
+            eta(Duration::from_secs(5), 1000, 1000),
+            Some(Duration::ZERO)
+        );
+        // Too little done to say.
+        assert_eq!(eta(Duration::from_secs(1), 9, 1000), None);
+        assert_eq!(eta(Duration::from_secs(1), 0, 0), None);
+    }
+
+    #[test]
+    fn counts_agree_with_their_number() {
+        assert_eq!(count(1, "light", "lights"), "1 light");
+        assert_eq!(count(0, "light", "lights"), "0 lights");
+        assert_eq!(count(2, "sample", "samples"), "2 samples");
+    }
 }

@@ -71,6 +71,7 @@ fn node_json(n: &RayNode) -> Value {
         "ambient": jv(n.ambient),
         "lights": lights,
         "phong": jv(n.phong()),
+        "emission": jv(n.emission),
         "children": n.children.iter().map(node_json).collect::<Vec<_>>(),
         "contribution": jv(n.contribution()),
         "cut_off": cut_off,

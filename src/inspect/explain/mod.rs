@@ -84,6 +84,8 @@ pub struct RayNode {
     pub hit: Option<HitRecord>,
     /// `k_a·O·I_a` (zero for a miss).
     pub ambient: Color,
+    /// The material's emission (zero for most materials and for a miss).
+    pub emission: Color,
     /// One entry per scene light, in scene order (empty for a miss).
     pub lights: Vec<LightRecord>,
     /// Traced children in the order the integrator adds them (refracted, then reflected).
@@ -196,7 +198,14 @@ impl RayNode {
         self.lights
             .iter()
             .filter(|l| l.verdict == Verdict::Visible)
-            .fold(self.ambient, |c, l| c + l.terms.total())
+            .fold(
+                if self.emission == Color::ZERO {
+                    self.ambient
+                } else {
+                    self.ambient + self.emission
+                },
+                |c, l| c + l.terms.total(),
+            )
     }
 
     /// `weight · total`: what this ray adds to its parent.
@@ -251,6 +260,7 @@ impl RayNode {
             weight,
             hit: None,
             ambient: Color::ZERO,
+            emission: Color::ZERO,
             lights: Vec::new(),
             children: Vec::new(),
             cut_off: Vec::new(),
@@ -332,6 +342,12 @@ impl Recorder for TreeRecorder<'_> {
     fn ambient(&mut self, term: Color) {
         if let Some(node) = self.current() {
             node.ambient = term;
+        }
+    }
+
+    fn emission(&mut self, term: Color) {
+        if let Some(node) = self.current() {
+            node.emission = term;
         }
     }
 

@@ -52,6 +52,9 @@ fn node_lines(n: &RayNode, max_depth: u32) -> Vec<String> {
         v3(h.surface_color)
     ));
     l.push(format!("  ambient  k_a·O·I_a = {}", v3(n.ambient)));
+    if n.emission != Color::ZERO {
+        l.push(format!("  emission           = {}", v3(n.emission)));
+    }
     for r in &n.lights {
         let i = r.light;
         match (r.verdict, &r.shadow_ray) {

@@ -10,6 +10,8 @@
 //! | `POSITION`, `NORMAL`, `TEXCOORD_0`, `COLOR_0`, indices | positions, normals, uv (flipped to `v` up), linear vertex colours, triangles |
 //! | `baseColorFactor`, `baseColorTexture` | surface colour O, image texture (sRGB) times the factor |
 //! | `metallicFactor` m, `roughnessFactor` r | `diffuse` = 1 − m; `specular` = 0.04 + 0.96·m; `shininess` = 2/α² − 2 with α = r² (1–10000); `reflection` = m·(1 − r)² (approximated: Phong has no microfacets) |
+//! | `emissiveFactor` (× `KHR_materials_emissive_strength`) | `emission`: added to the surface's colour (an emissive texture is not read: with one, the emission is dropped with a warning) |
+//! | `KHR_texture_transform` on the base colour texture | offset, rotation and scale applied to the uv before the lookup |
 //! | `KHR_materials_transmission` | `transmission` (`k_t`), `diffuse` scaled by 1 − k_t |
 //! | `KHR_materials_volume` (thickness > 0) with `KHR_materials_ior` | refraction by `ior` (1.5 by default); without a volume a transmissive surface is thin-walled: `ior` = 1, rays pass straight through |
 //! | `alphaMode` BLEND | `transmission` at least 1 − alpha (thin-walled) |
@@ -17,16 +19,22 @@
 //! | the first camera met in the node tree | perspective camera (`yfov`, aspect); orthographic cameras are ignored with a warning |
 //! | no material | the renderer's default material (glTF's default, fully metallic, would be black under Phong) |
 //!
-//! Not read: skins, morph targets, animations, sparse accessors (an error), other texture
-//! maps, texture transforms, samplers (textures always repeat with bilinear filtering).
+//! Not read, each with one warning line for the file: skins (meshes are drawn in their
+//! bind pose), morph targets, animations, `TEXCOORD_1` and higher, texture maps other
+//! than the base colour, and extensions other than those above (clearcoat, sheen, …).
+//! A file that *requires* an extension not read here (Draco compression, quantized
+//! positions) is refused with that reason first. Sparse accessors are an error; samplers
+//! are not read (textures always repeat with bilinear filtering). Zero-area triangles are
+//! dropped and counted in one warning for the whole file.
 
 use super::{AssetPart, MeshFileError, MeshOptions, Result, finish_parts};
 use crate::camera::CameraDesc;
 use crate::geometry::Mesh;
+use crate::geometry::Repairs;
 use crate::math::{Aabb, Color, Transform, Vec3};
 use crate::shading::{Falloff, Light, Material, Pattern, PointLight, Texture};
 use base64::Engine;
-use glam::{Affine3A, Mat4, Vec2};
+use glam::{Affine2, Affine3A, Mat2, Mat4, Vec2};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 use std::collections::HashMap;
@@ -81,6 +89,152 @@ pub struct GltfAsset {
     pub camera: Option<(CameraDesc, Option<f32>)>,
     pub lights: Vec<AssetLight>,
     pub warnings: Vec<String>,
+    /// Cameras the file defines (the first one met in the node tree is used).
+    pub cameras: usize,
+    /// The file's materials by name (`material N` for unnamed ones), in file order.
+    pub material_names: Vec<String>,
+}
+
+/// The extensions read (see the module table); a file may use others, with a warning,
+/// but not require them.
+const READ_EXTENSIONS: [&str; 6] = [
+    "KHR_lights_punctual",
+    "KHR_materials_transmission",
+    "KHR_materials_ior",
+    "KHR_materials_volume",
+    "KHR_materials_emissive_strength",
+    "KHR_texture_transform",
+];
+
+/// What a well-known extension that is not read does, for messages.
+fn extension_what(ext: &str) -> Option<&'static str> {
+    Some(match ext {
+        "KHR_draco_mesh_compression" => "Draco-compressed meshes",
+        "EXT_meshopt_compression" => "meshopt-compressed buffers",
+        "KHR_mesh_quantization" => "quantized vertex attributes",
+        "KHR_materials_clearcoat" => "clearcoat layers",
+        "KHR_materials_sheen" => "sheen",
+        "KHR_materials_specular" => "specular colour and strength",
+        "KHR_materials_iridescence" => "iridescence",
+        "KHR_materials_anisotropy" => "anisotropic highlights",
+        "KHR_materials_unlit" => "unlit materials",
+        "KHR_materials_pbrSpecularGlossiness" => "specular-glossiness materials",
+        "KHR_materials_variants" => "material variants",
+        "KHR_texture_basisu" => "Basis Universal textures",
+        "EXT_texture_webp" => "WebP textures",
+        "MSFT_texture_dds" => "DDS textures",
+        "EXT_mesh_gpu_instancing" => "GPU instancing",
+        _ => return None,
+    })
+}
+
+/// One warning line per feature of the file that the loader does not read.
+fn ignored_features(path: &Path, root: &gltf::json::Root) -> Vec<String> {
+    let p = path.display();
+    let mut out = Vec::new();
+    for ext in &root.extensions_used {
+        if !READ_EXTENSIONS.contains(&ext.as_str()) {
+            let what = extension_what(ext).map_or(String::new(), |w| format!(" ({w})"));
+            out.push(format!(
+                "{p}: the glTF extension {ext}{what} is not supported and was ignored"
+            ));
+        }
+    }
+    let plural =
+        |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+    if !root.skins.is_empty() {
+        out.push(format!(
+            "{p}: {} ignored: skinned meshes are drawn in their bind pose",
+            plural(root.skins.len(), "skin", "skins")
+        ));
+    }
+    let morphed = root
+        .meshes
+        .iter()
+        .flat_map(|m| &m.primitives)
+        .filter(|p| p.targets.as_ref().is_some_and(|t| !t.is_empty()))
+        .count();
+    if morphed > 0 {
+        out.push(format!(
+            "{p}: morph targets of {} ignored: drawn in their base shape",
+            plural(morphed, "primitive", "primitives")
+        ));
+    }
+    if !root.animations.is_empty() {
+        out.push(format!(
+            "{p}: {} ignored: drawn as posed in the file",
+            plural(root.animations.len(), "animation", "animations")
+        ));
+    }
+    let second_uv = root.meshes.iter().flat_map(|m| &m.primitives).any(|prim| {
+        prim.attributes.keys().any(|k| {
+            matches!(k, gltf::json::validation::Checked::Valid(Semantic::TexCoords(n)) if *n > 0)
+        })
+    });
+    let texture_uses_second_uv = root.materials.iter().any(|m| {
+        let base = m.pbr_metallic_roughness.base_color_texture.as_ref();
+        base.is_some_and(|t| t.tex_coord != 0)
+    });
+    if second_uv || texture_uses_second_uv {
+        out.push(format!(
+            "{p}: second uv sets (TEXCOORD_1 and up) are not read: textures use TEXCOORD_0"
+        ));
+    }
+    let maps: Vec<&str> = [
+        (
+            "normal",
+            root.materials.iter().any(|m| m.normal_texture.is_some()),
+        ),
+        (
+            "occlusion",
+            root.materials.iter().any(|m| m.occlusion_texture.is_some()),
+        ),
+        (
+            "metallic-roughness",
+            root.materials.iter().any(|m| {
+                m.pbr_metallic_roughness
+                    .metallic_roughness_texture
+                    .is_some()
+            }),
+        ),
+        (
+            "emissive",
+            root.materials.iter().any(|m| m.emissive_texture.is_some()),
+        ),
+    ]
+    .into_iter()
+    .filter(|(_, used)| *used)
+    .map(|(name, _)| name)
+    .collect();
+    if !maps.is_empty() {
+        out.push(format!(
+            "{p}: {} texture maps are not read (only the base colour texture is){}",
+            maps.join(", "),
+            if maps.contains(&"emissive") {
+                "; materials with an emissive texture do not glow"
+            } else {
+                ""
+            }
+        ));
+    }
+    out
+}
+
+/// The crate's validation errors, the first in full and the rest counted (a broken
+/// reference is often reported by every accessor that follows it).
+fn validation_message(e: gltf::Error) -> String {
+    match e {
+        gltf::Error::Validation(list) if !list.is_empty() => {
+            let (path, first) = &list[0];
+            let more = match list.len() - 1 {
+                0 => String::new(),
+                1 => " (and 1 more problem)".into(),
+                n => format!(" (and {n} more problems)"),
+            };
+            format!("invalid glTF: {path}: {first}{more}")
+        }
+        e => format!("invalid glTF: {e}"),
+    }
 }
 
 /// Loads a `.gltf` or `.glb` file.
@@ -99,6 +253,19 @@ pub fn parse(path: &Path, bytes: &[u8], options: MeshOptions) -> Result<GltfAsse
     };
     let root: gltf::json::Root =
         gltf::json::deserialize::from_slice(json).map_err(|e| err(format!("invalid glTF: {e}")))?;
+    // A required extension not read here is the real cause of whatever else fails
+    // (Draco-compressed accessors have no buffer views, for one): say it first.
+    if let Some(ext) = root
+        .extensions_required
+        .iter()
+        .find(|e| !READ_EXTENSIONS.contains(&e.as_str()))
+    {
+        return Err(err(format!(
+            "the file requires the glTF extension {ext}{}, which is not supported",
+            extension_what(ext).map_or(String::new(), |w| format!(" ({w})"))
+        )));
+    }
+    let mut warnings = ignored_features(path, &root);
     // The crate's validation indexes the POSITION accessor before checking the index
     // exists (gltf-json 1.4.1, mesh.rs): check it first so a bad index is an error.
     for (mi, mesh) in root.meshes.iter().enumerate() {
@@ -114,7 +281,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: MeshOptions) -> Result<GltfAsse
             }
         }
     }
-    let doc = gltf::Document::from_json(root).map_err(|e| err(format!("invalid glTF: {e}")))?;
+    let doc = gltf::Document::from_json(root).map_err(|e| err(validation_message(e)))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = gltf::import_buffers(&doc, Some(base), blob.map(<[u8]>::to_vec))
         .map_err(|e| err(format!("cannot load buffer data: {e}")))?;
@@ -131,11 +298,23 @@ pub fn parse(path: &Path, bytes: &[u8], options: MeshOptions) -> Result<GltfAsse
         materials: HashMap::new(),
         textures: HashMap::new(),
         visits: 0,
+        repairs: Repairs::default(),
+        repaired_meshes: 0,
         asset: GltfAsset {
             parts: Vec::new(),
             camera: None,
             lights: Vec::new(),
             warnings: Vec::new(),
+            cameras: doc.cameras().len(),
+            material_names: doc
+                .materials()
+                .map(|m| {
+                    m.name().map_or_else(
+                        || format!("material {}", m.index().unwrap_or(0)),
+                        str::to_string,
+                    )
+                })
+                .collect(),
         },
     };
     let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
@@ -154,8 +333,20 @@ pub fn parse(path: &Path, bytes: &[u8], options: MeshOptions) -> Result<GltfAsse
     for node in roots {
         loader.visit(&node, Affine3A::IDENTITY, 0)?;
     }
+    let r = loader.repairs;
+    if !r.is_empty() {
+        let meshes = loader.repaired_meshes;
+        for line in r.describe() {
+            loader.warnings.push(format!(
+                "{}: {line} in {meshes} mesh{}",
+                path.display(),
+                if meshes == 1 { "" } else { "es" }
+            ));
+        }
+    }
     let mut asset = loader.asset;
-    asset.warnings = loader.warnings;
+    warnings.append(&mut loader.warnings);
+    asset.warnings = warnings;
     if asset.parts.is_empty() {
         return Err(err("the file has no triangle meshes".into()));
     }
@@ -226,6 +417,9 @@ struct Loader<'p, 'b> {
     materials: HashMap<Option<usize>, Material>,
     textures: HashMap<usize, Option<Arc<Texture>>>,
     visits: usize,
+    /// Repairs of all meshes together, and how many meshes needed any.
+    repairs: Repairs,
+    repaired_meshes: usize,
     asset: GltfAsset,
 }
 
@@ -447,8 +641,13 @@ impl<'b> Loader<'_, 'b> {
             let m = self.material(index);
             out.materials.push(m);
         }
-        let name = format!("{} mesh {}", self.path.display(), mesh.index());
-        let result = finish_parts(self.path, &name, out, self.options, &mut self.warnings)?;
+        let (result, r) = finish_parts(self.path, out, self.options)?;
+        if !r.is_empty() {
+            self.repaired_meshes += 1;
+            self.repairs.non_finite_faces += r.non_finite_faces;
+            self.repairs.degenerate_faces += r.degenerate_faces;
+            self.repairs.bad_attributes += r.bad_attributes;
+        }
         let result = result.map(Arc::new);
         self.meshes.insert(mesh.index(), result.clone());
         Ok(result)
@@ -587,17 +786,18 @@ impl<'b> Loader<'_, 'b> {
             mat.ior(),
             mat.alpha_mode() == gltf::material::AlphaMode::Blend,
         );
+        let emission =
+            Color::from_array(mat.emissive_factor()) * mat.emissive_strength().unwrap_or(1.0);
+        if mat.emissive_texture().is_none() && emission.is_finite() {
+            m.emission = emission.max(Color::ZERO);
+        }
         if let Some(info) = pbr.base_color_texture() {
-            if info.tex_coord() != 0 {
-                self.warnings.push(format!(
-                    "{}: material {index} uses TEXCOORD_{}; only TEXCOORD_0 is read",
-                    self.path.display(),
-                    info.tex_coord()
-                ));
-            }
             let image = info.texture().source();
             if let Some(t) = self.texture(&image) {
                 m.pattern = Pattern::texture(t, m.pattern.colors[0]);
+                m.pattern.uv_transform = info
+                    .texture_transform()
+                    .map(|t| uv_transform(t.offset().into(), t.rotation(), t.scale().into()));
             }
         }
         Some(m)
@@ -638,6 +838,20 @@ impl<'b> Loader<'_, 'b> {
         self.textures.insert(image.index(), t.clone());
         t
     }
+}
+
+/// `KHR_texture_transform` (`T · R · S` on glTF's uv, whose v runs down the image) as a
+/// transform of this renderer's uv, whose v runs up: `F · T · R · S · F` with
+/// `F(u, v) = (u, 1 − v)`.
+pub fn uv_transform(offset: Vec2, rotation: f32, scale: Vec2) -> Affine2 {
+    let (s, c) = rotation.sin_cos();
+    // The extension's rotation matrix, by columns: (cos, sin), (−sin, cos).
+    let trs = Affine2::from_mat2_translation(
+        Mat2::from_cols(Vec2::new(c, s), Vec2::new(-s, c)) * Mat2::from_diagonal(scale),
+        offset,
+    );
+    let flip = Affine2::from_mat2_translation(Mat2::from_diagonal(Vec2::new(1.0, -1.0)), Vec2::Y);
+    flip * trs * flip
 }
 
 /// Triangles from a primitive's index list by its mode (strips alternate winding so every

@@ -161,7 +161,17 @@ pub(crate) fn finish(
 ) -> Result<Mesh> {
     let name = path.display().to_string();
     let faces = mesh.triangles.len() + skipped_small;
-    match repair_and_shade(path, &name, mesh, skipped_small, options, warnings)? {
+    let mut repairs = crate::geometry::Repairs::default();
+    let repaired = repair_and_shade(path, mesh, options, &mut repairs)?;
+    if skipped_small > 0 {
+        warnings.push(format!(
+            "{name}: skipped {skipped_small} face(s) with fewer than 3 vertices"
+        ));
+    }
+    for line in repairs.describe() {
+        warnings.push(format!("{name}: {line}"));
+    }
+    match repaired {
         Some(m) => Ok(m),
         None => {
             let why = if faces > 0 {
@@ -177,25 +187,24 @@ pub(crate) fn finish(
     }
 }
 
-/// [`finish`] for one part of a multi-mesh file (`name` says which in warnings): a part
-/// left without triangles is `None`, not an error.
+/// [`finish`] for one part of a multi-mesh file: a part left without triangles is
+/// `None`, not an error, and what was repaired is returned for the caller to add up into
+/// one warning for the whole file.
 pub(crate) fn finish_parts(
     path: &Path,
-    name: &str,
     mesh: Mesh,
     options: MeshOptions,
-    warnings: &mut Vec<String>,
-) -> Result<Option<Mesh>> {
-    repair_and_shade(path, name, mesh, 0, options, warnings)
+) -> Result<(Option<Mesh>, crate::geometry::Repairs)> {
+    let mut repairs = crate::geometry::Repairs::default();
+    let mesh = repair_and_shade(path, mesh, options, &mut repairs)?;
+    Ok((mesh, repairs))
 }
 
 fn repair_and_shade(
     path: &Path,
-    name: &str,
     mut mesh: Mesh,
-    skipped_small: usize,
     options: MeshOptions,
-    warnings: &mut Vec<String>,
+    repairs: &mut crate::geometry::Repairs,
 ) -> Result<Option<Mesh>> {
     let n = mesh.positions.len();
     if let Some((face, tri)) = mesh
@@ -210,15 +219,7 @@ fn repair_and_shade(
             format!("triangle {face} uses vertex {index}, but the file has only {n} vertices"),
         ));
     }
-    let repairs = mesh.repair();
-    if skipped_small > 0 {
-        warnings.push(format!(
-            "{name}: skipped {skipped_small} face(s) with fewer than 3 vertices"
-        ));
-    }
-    for line in repairs.describe() {
-        warnings.push(format!("{name}: {line}"));
-    }
+    *repairs = mesh.repair();
     if mesh.triangles.is_empty() {
         return Ok(None);
     }

@@ -30,7 +30,7 @@ const MAX_HEADER: usize = 64 * 1024;
 pub fn load(path: &Path, options: MeshOptions) -> Result<LoadedMesh> {
     let bytes = read_file(path)?;
     let mut warnings = Vec::new();
-    let (mesh, skipped) = parse(path, &bytes)?;
+    let (mesh, skipped) = parse_warning(path, &bytes, &mut warnings)?;
     let mesh = finish(path, mesh, skipped, options, &mut warnings)?;
     Ok(LoadedMesh { mesh, warnings })
 }
@@ -129,7 +129,7 @@ struct Header {
     body: usize,
 }
 
-fn parse_header(path: &Path, bytes: &[u8]) -> Result<Header> {
+fn parse_header(path: &Path, bytes: &[u8], warnings: &mut Vec<String>) -> Result<Header> {
     let err_line = |line: usize, m: String| MeshFileError::at_line(path, line, m);
     if !bytes.starts_with(b"ply") {
         return Err(MeshFileError::new(
@@ -215,6 +215,17 @@ fn parse_header(path: &Path, bytes: &[u8]) -> Result<Header> {
                     .properties
                     .push((name.to_string(), Property::Scalar(t)));
             }
+            // A line that starts with no keyword of the header, nor a word within two
+            // edits of one (a misspelt `property` would change how the data is read), is
+            // text a writer left out of a comment (Blender 2.47 wrote a bare "Created by
+            // Blender3D …" line): it is skipped as a comment, with a warning.
+            [first, ..] if !near_keyword(first) => {
+                warnings.push(format!(
+                    "{}:{line_no}: `{}` is not a PLY header line; read as a comment",
+                    path.display(),
+                    line.trim()
+                ));
+            }
             _ => {
                 return Err(err_line(
                     line_no,
@@ -229,6 +240,38 @@ fn parse_header(path: &Path, bytes: &[u8]) -> Result<Header> {
         elements,
         body,
     })
+}
+
+/// Whether `word` is a header keyword or within two edits of one.
+fn near_keyword(word: &str) -> bool {
+    [
+        "format",
+        "element",
+        "property",
+        "comment",
+        "obj_info",
+        "end_header",
+    ]
+    .iter()
+    .any(|k| edit_distance(&word.to_ascii_lowercase(), k) <= 2)
+}
+
+/// Levenshtein distance (insertions, deletions, substitutions), by bytes.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, &ca) in a.iter().enumerate() {
+        let mut diag = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let next = (row[j + 1] + 1)
+                .min(row[j] + 1)
+                .min(diag + usize::from(ca != cb));
+            diag = row[j + 1];
+            row[j + 1] = next;
+        }
+    }
+    row[b.len()]
 }
 
 /// Where the properties the renderer uses sit in a vertex.
@@ -366,7 +409,17 @@ impl Reader for Ascii<'_> {
 /// Parses a PLY file: the mesh (not yet repaired) and the number of faces with fewer than
 /// 3 vertices that were skipped.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<(Mesh, usize)> {
-    let header = parse_header(path, bytes)?;
+    parse_warning(path, bytes, &mut Vec::new())
+}
+
+/// [`parse`], telling in `warnings` what was read leniently (header lines that are not
+/// PLY, skipped as comments).
+pub fn parse_warning(
+    path: &Path,
+    bytes: &[u8],
+    warnings: &mut Vec<String>,
+) -> Result<(Mesh, usize)> {
+    let header = parse_header(path, bytes, warnings)?;
     let start = header.body.min(bytes.len());
     match header.format {
         Format::Ascii => {

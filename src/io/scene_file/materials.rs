@@ -78,6 +78,7 @@ pub fn read_material(t: &Table) -> Result<Material> {
         ior: t.number_where("ior", Some(d.ior), |x| x > 0.0, "must be > 0")?,
         fresnel: read_fresnel(t)?,
         absorption: Color::ZERO,
+        emission: Color::ZERO,
     };
     let mut m = m;
     if m.fresnel != FresnelMode::Off
@@ -87,6 +88,16 @@ pub fn read_material(t: &Table) -> Result<Material> {
             v.span(),
             "`reflection` cannot be combined with `fresnel`: the Fresnel term sets it",
         ));
+    }
+    if let Some(v) = t.get("emission") {
+        let e = color(t.src, v, "emission")?;
+        if e.is_nan() || e.min_element() < 0.0 {
+            return Err(t.error(
+                v.span(),
+                format!("`emission` must be >= 0 per channel, found {}", fmt_vec(e)),
+            ));
+        }
+        m.emission = e;
     }
     if let Some(v) = t.get("absorption") {
         if !m.is_transparent() {

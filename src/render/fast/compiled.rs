@@ -165,6 +165,8 @@ pub fn unsupported(scene: &Scene) -> Option<&'static str> {
         .any(|m| m.fresnel != FresnelMode::Off || m.absorption != Vec3::ZERO)
     {
         Some("Fresnel or absorbing materials")
+    } else if scene.materials.iter().any(|m| m.emission != Vec3::ZERO) {
+        Some("emissive materials")
     } else {
         None
     }

@@ -5,6 +5,7 @@
 //! each, joined before exit).
 
 use super::controls::{self, FlyKeys};
+use super::overlay::{self, Canvas};
 use super::present::{SrgbTable, blit, to_rgb8};
 use super::schedule::{SETTLE, Scheduler};
 use super::{ViewArgs, no_display};
@@ -63,7 +64,8 @@ whitted view — keys and mouse
   R                  reload the scene file (it also reloads when the file changes)
   C                  print the camera as a TOML [camera] block
   Home               back to the scene's camera
-  H, F1              this help
+  H, F1              this help (in the window and on the terminal)
+  O                  the status line in the window on, off
   Esc                quit
 ";
 
@@ -188,6 +190,13 @@ pub struct App {
     screenshot_names: HashSet<PathBuf>,
     /// Why the loop ended early (the window could not be opened).
     failure: Option<Failure>,
+    /// Draw the status line into the frame (off with `--test-dir`, whose frames are
+    /// compared with renders); `O` toggles it.
+    status_overlay: bool,
+    /// Draw the keys into the frame (`H`).
+    help_overlay: bool,
+    /// The status line's frame rate, refreshed with the title.
+    fps: Option<f64>,
 }
 
 impl App {
@@ -242,6 +251,9 @@ impl App {
             screenshots: Vec::new(),
             screenshot_names: HashSet::new(),
             failure: None,
+            status_overlay: args.test_dir.is_none(),
+            help_overlay: false,
+            fps: None,
             loaded,
             args,
         })
@@ -512,6 +524,17 @@ impl App {
     }
 
     fn present(&mut self, full: (u32, u32)) {
+        let status = self.status_overlay.then(|| {
+            let fps = self.fps.map_or("-".to_string(), |f| format!("{f:.1}"));
+            format!(
+                "{fps} fps · {}x{} · {}/{} spp · {} · H: keys",
+                full.0,
+                full.1,
+                self.scheduler.acc.samples,
+                self.target_samples(),
+                self.view.name()
+            )
+        });
         let Some(gpu) = &mut self.gpu else { return };
         let (Some(w), Some(h)) = (NonZeroU32::new(full.0), NonZeroU32::new(full.1)) else {
             return;
@@ -537,6 +560,23 @@ impl App {
             full,
             &mut self.scratch,
         );
+        let mut canvas = Canvas {
+            pixels: &mut buffer,
+            width: full.0,
+            height: full.1,
+        };
+        if let Some(line) = &status {
+            canvas.block(0, 0, &[line]);
+        }
+        if self.help_overlay {
+            let lines: Vec<&str> = HELP.lines().collect();
+            let top = if self.status_overlay {
+                overlay::CELL_H + overlay::MARGIN
+            } else {
+                0
+            };
+            canvas.block(0, top, &lines);
+        }
         if self.test.is_some() {
             self.shown.clear();
             self.shown.extend_from_slice(&buffer);
@@ -558,6 +598,7 @@ impl App {
         } else {
             let busy = self.stats.busy.as_secs_f64().max(1e-9);
             let n = self.stats.frames as f64;
+            self.fps = Some(n / busy);
             format!(
                 "{:.1} fps, {:.1} Mrays/s, {:.1} ms/frame ({:.1} tracing)",
                 n / busy,
@@ -772,7 +813,17 @@ impl App {
         }
         match code {
             KeyCode::Escape => event_loop.exit(),
-            KeyCode::KeyH | KeyCode::F1 => print!("{HELP}"),
+            KeyCode::KeyH | KeyCode::F1 => {
+                self.help_overlay = !self.help_overlay;
+                if self.help_overlay {
+                    print!("{HELP}");
+                }
+                self.present(self.full_size());
+            }
+            KeyCode::KeyO => {
+                self.status_overlay = !self.status_overlay;
+                self.present(self.full_size());
+            }
             KeyCode::KeyC => print!("{}", controls::camera_toml(&self.camera)),
             KeyCode::KeyP => self.screenshot(),
             KeyCode::KeyR => self.reload("R pressed"),
@@ -793,10 +844,12 @@ impl App {
                 *dragging = true;
                 // The motion so far counts too.
                 let (dx, dy) = (to.x - start.x, to.y - start.y);
-                self.camera = controls::orbit_drag(&self.camera, dx as f32, dy as f32);
+                let width = self.full_size().0;
+                self.camera = controls::orbit_drag(&self.camera, dx as f32, dy as f32, width);
                 self.moved = true;
             } else if *dragging {
-                self.camera = controls::orbit_drag(&self.camera, dx as f32, dy as f32);
+                let width = self.full_size().0;
+                self.camera = controls::orbit_drag(&self.camera, dx as f32, dy as f32, width);
                 self.moved = true;
             }
         } else if self.input.right {

@@ -11,8 +11,9 @@
 use whitted::camera::CameraDesc;
 use whitted::math::Vec3;
 
-/// Degrees of orbit per pixel dragged.
-pub const ORBIT_DEGREES_PER_PIXEL: f32 = 0.3;
+/// Degrees of orbit for a drag across the whole width of the window (and as many per
+/// pixel vertically): the same hand movement turns the view alike in any window size.
+pub const ORBIT_DEGREES_PER_WIDTH: f32 = 180.0;
 /// Distance factor per wheel step (one notch brings the eye 10 % closer).
 pub const ZOOM_PER_STEP: f32 = 0.9;
 /// The highest elevation orbit reaches, in degrees from the horizontal plane of `up`.
@@ -74,13 +75,11 @@ pub fn orbit(camera: &CameraDesc, yaw: f32, pitch: f32) -> CameraDesc {
     }
 }
 
-/// Orbit for a drag of `(dx, dy)` pixels: the scene turns with the cursor.
-pub fn orbit_drag(camera: &CameraDesc, dx: f32, dy: f32) -> CameraDesc {
-    orbit(
-        camera,
-        -dx * ORBIT_DEGREES_PER_PIXEL,
-        dy * ORBIT_DEGREES_PER_PIXEL,
-    )
+/// Orbit for a drag of `(dx, dy)` pixels in a window `width` pixels wide: the scene turns
+/// with the cursor, [`ORBIT_DEGREES_PER_WIDTH`] for a drag across the window.
+pub fn orbit_drag(camera: &CameraDesc, dx: f32, dy: f32, width: u32) -> CameraDesc {
+    let per_pixel = ORBIT_DEGREES_PER_WIDTH / width.max(1) as f32;
+    orbit(camera, -dx * per_pixel, dy * per_pixel)
 }
 
 /// World units one pixel spans at `look_at`'s distance, for a viewport `height` pixels high.
@@ -255,7 +254,7 @@ mod tests {
         let c = camera();
         let p = Vec3::new(0.0, 0.0, -2.0);
         let (x0, _) = project(&c, p, 100, 100);
-        let o = orbit_drag(&c, 10.0, 0.0);
+        let o = orbit_drag(&c, 10.0, 0.0, 100);
         let (x1, _) = project(&o, p, 100, 100);
         let (cx, cy) = project(&o, Vec3::ZERO, 100, 100);
         assert!((cx - 50.0).abs() < 1e-3 && (cy - 50.0).abs() < 1e-3);

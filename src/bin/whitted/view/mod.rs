@@ -6,6 +6,7 @@
 
 mod app;
 mod controls;
+mod overlay;
 mod present;
 mod schedule;
 
