@@ -9,55 +9,12 @@
 
 mod common;
 
-use glam::{Affine3A, Quat};
 use std::path::Path;
 use whitted::accel::{Accel, AccelKind, TraversalStats};
 use whitted::math::{Aabb, Rng};
 use whitted::prelude::*;
 
 use common::Random;
-
-/// One random shape around `c` of size about `s`.
-fn random_shape(r: &mut Random, c: Vec3, s: f32) -> Shape {
-    let axis = r.dir();
-    match r.below(7) {
-        0 | 1 => Sphere::new(c, s).into(),
-        2 => {
-            let e = Vec3::new(r.f(0.2, 1.0), r.f(0.2, 1.0), r.f(0.2, 1.0)) * s;
-            Cuboid::new(c - e, c + e).into()
-        }
-        3 => Cylinder::new(c - axis * s, c + axis * s, s * r.f(0.2, 1.0), r.chance(0.7)).into(),
-        4 => {
-            let top = if r.chance(0.5) {
-                0.0
-            } else {
-                s * r.f(0.1, 0.5)
-            };
-            Cone::new(
-                c - axis * s,
-                c + axis * s,
-                s * r.f(0.3, 1.0),
-                top,
-                r.chance(0.7),
-            )
-            .into()
-        }
-        5 => Disk::new(c, axis, s).into(),
-        _ => loop {
-            let v = [c + r.dir() * s, c + r.dir() * s, c + r.dir() * s];
-            if Triangle::double_area(&v) > 1e-3 * s * s {
-                break Triangle::new(v, None).into();
-            }
-        },
-    }
-}
-
-fn random_transform(r: &mut Random) -> Transform {
-    let scale = Vec3::new(r.f(0.3, 2.0), r.f(0.3, 2.0), r.f(0.3, 2.0));
-    let rotation = Quat::from_axis_angle(r.dir(), r.f(0.0, std::f32::consts::TAU));
-    let m = Affine3A::from_scale_rotation_translation(scale, rotation, r.point(1.0));
-    Transform::new(m).expect("non-zero scales are invertible")
-}
 
 /// A random scene of one of several kinds, and the rays to shoot at it.
 fn random_scene(seed: u64) -> (SceneDesc, Vec<(Ray, f32)>) {
@@ -81,8 +38,8 @@ fn random_scene(seed: u64) -> (SceneDesc, Vec<(Ray, f32)>) {
         0 | 1 => {
             for _ in 0..n {
                 let (c, s) = (r.point(5.0), r.size(0.02, 1.5));
-                let shape = random_shape(&mut r, c, s);
-                let t = r.chance(0.3).then(|| random_transform(&mut r));
+                let shape = r.shape(c, s);
+                let t = r.chance(0.3).then(|| r.transform());
                 add(&mut desc, shape, t);
             }
         }
@@ -111,7 +68,7 @@ fn random_scene(seed: u64) -> (SceneDesc, Vec<(Ray, f32)>) {
                     }
                     _ => {
                         let s = r.size(0.05, 1.0);
-                        let shape = random_shape(&mut r, c, s);
+                        let shape = r.shape(c, s);
                         add(&mut desc, shape, None);
                     }
                 }
@@ -142,7 +99,7 @@ fn random_scene(seed: u64) -> (SceneDesc, Vec<(Ray, f32)>) {
         4 => {
             for _ in 0..n {
                 let (c, s) = (r.point(0.3), r.size(0.005, 0.05));
-                let shape = random_shape(&mut r, c, s);
+                let shape = r.shape(c, s);
                 add(&mut desc, shape, None);
             }
             for _ in 0..3 {
@@ -350,39 +307,6 @@ fn every_accelerator_agrees_with_none_on_random_scenes() {
     assert!(ties * 20 < total, "{ties} ties");
 }
 
-/// A bumpy torus of `n × n` quads (closed: every edge shared by two triangles), with
-/// vertex normals so that shading uses the barycentrics.
-fn bumpy_torus(r: &mut Random, n: u32) -> whitted::geometry::Mesh {
-    let mut m = whitted::geometry::Mesh::default();
-    let bump = r.f(0.0, 0.1);
-    for j in 0..n {
-        for i in 0..n {
-            let (a, b) = (
-                i as f32 * std::f32::consts::TAU / n as f32,
-                j as f32 * std::f32::consts::TAU / n as f32,
-            );
-            let tube = 0.4 + bump * (5.0 * a).sin() * (3.0 * b).cos();
-            let p = Vec3::new(
-                (1.0 + tube * b.cos()) * a.cos(),
-                tube * b.sin(),
-                (1.0 + tube * b.cos()) * a.sin(),
-            );
-            m.positions.push(p);
-            m.normals
-                .push((p - Vec3::new(a.cos(), 0.0, a.sin())).normalize());
-        }
-    }
-    let at = |i: u32, j: u32| (j % n) * n + (i % n);
-    for j in 0..n {
-        for i in 0..n {
-            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i, j + 1), at(i + 1, j + 1));
-            m.triangles.push([a, b, d]);
-            m.triangles.push([a, d, c]);
-        }
-    }
-    m
-}
-
 /// Scenes of meshes (used once and baked, and instanced), triangles and spheres: every
 /// accelerator must give `none`'s surface exactly (the same primitive, and then the same
 /// `t`, point, normals and uv to the bit; or, where two triangles are hit at exactly the
@@ -400,13 +324,13 @@ fn mesh_scenes_give_the_same_surfaces_with_every_accelerator() {
         desc.render.height = 8;
         let m = desc.add_material(Material::colored(Color::splat(0.5)));
         let side = 6 + r.below(30);
-        let torus = Arc::new(bumpy_torus(&mut r, side));
+        let torus = Arc::new(common::bumpy_torus(&mut r, side));
         for k in 0..3 {
             let shared = k == 2 || (k == 1 && r.chance(0.5));
             desc.meshes.push(MeshObjectDesc {
                 name: None,
                 mesh: torus.clone(),
-                transform: (k > 0).then(|| random_transform(&mut r)),
+                transform: (k > 0).then(|| r.transform()),
                 material: Some(m),
                 shared,
                 motion: None,
@@ -417,7 +341,7 @@ fn mesh_scenes_give_the_same_surfaces_with_every_accelerator() {
             let shape = if r.chance(0.5) {
                 Sphere::new(c, size).into()
             } else {
-                random_shape(&mut r, c, size)
+                r.shape(c, size)
             };
             desc.objects.push(ObjectDesc {
                 name: None,
@@ -631,6 +555,60 @@ fn non_finite_rays_hit_nothing_with_every_accelerator() {
                     .closest(ray, f32::INFINITY, &mut s, |_, _| None);
                 assert!(c.triangle.is_none(), "seed {seed}, {kind}, {ray:?}");
                 assert!(!scene.accel().any(ray, 1e9, &mut s, |_, _| false));
+            }
+        }
+    }
+}
+
+/// Every accelerator's memory is bounded by a linear function of the item count,
+/// however the items overlap (a grid's cells once listed every one of 20,000 identical
+/// spheres: 6 GB), and it still finds what `none` finds.
+#[test]
+fn memory_is_linear_in_the_items_however_they_overlap() {
+    const N: usize = 6000;
+    /// Bytes per item, and a constant, that no accelerator's structure exceeds.
+    const PER_ITEM: usize = 160;
+    const BASE: usize = 64 << 10;
+    let mut r = Random(Rng::new(22));
+    for (name, bounds) in common::overlapping_boxes(&mut r, N) {
+        let rays: Vec<Ray> = (0..40)
+            .map(|_| {
+                let o = r.dir() * 3.0;
+                Ray::new(o, (r.point(1.6) - o).normalize())
+            })
+            .collect();
+        // Each item is hit where the ray enters its box (or leaves it, from inside).
+        let hit = |ray: &Ray, i: u32, t_max: f32| {
+            let (t0, t1) = bounds[i as usize].hit_interval(ray, ray.dir.recip(), 0.0, t_max)?;
+            let t = if t0 > 0.0 { t0 } else { t1 };
+            (t > 0.0 && t < t_max).then_some(t)
+        };
+        let reference = Accel::build(AccelKind::None, &bounds);
+        let mut s = TraversalStats::default();
+        let want: Vec<(u32, bool)> = rays
+            .iter()
+            .map(|ray| {
+                let c = reference.closest(ray, 100.0, &mut s, |i, t| hit(ray, i, t));
+                let a = reference.any(ray, 100.0, &mut s, |i, t| hit(ray, i, t).is_some());
+                (c.t.to_bits(), a)
+            })
+            .collect();
+        // Some rays hit, some miss.
+        assert!(
+            want.iter().any(|w| w.1) && !want.iter().all(|w| w.1),
+            "{name}"
+        );
+        for kind in AccelKind::ALL {
+            let accel = Accel::build(kind, &bounds);
+            let bytes = accel.memory_bytes();
+            assert!(
+                bytes <= PER_ITEM * N + BASE,
+                "{kind} over {N} {name} boxes: {bytes} bytes"
+            );
+            for (ray, want) in rays.iter().zip(&want) {
+                let c = accel.closest(ray, 100.0, &mut s, |i, t| hit(ray, i, t));
+                let a = accel.any(ray, 100.0, &mut s, |i, t| hit(ray, i, t).is_some());
+                assert_eq!((c.t.to_bits(), a), *want, "{kind}, {name}, {ray:?}");
             }
         }
     }

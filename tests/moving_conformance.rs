@@ -10,46 +10,11 @@ mod common;
 
 use glam::Affine3A;
 use whitted::accel::{AccelKind, TraversalStats};
-use whitted::math::{Keyframe, Motion, Rng};
+use whitted::math::{Motion, Rng};
 use whitted::prelude::*;
 use whitted::scene::MovingObjectDesc;
 
 use common::Random;
-
-fn random_shape(r: &mut Random, c: Vec3, s: f32) -> Shape {
-    let axis = r.dir();
-    match r.below(6) {
-        0 | 1 => Sphere::new(c, s).into(),
-        2 => Cuboid::new(c - Vec3::splat(s), c + Vec3::new(s, 0.5 * s, 2.0 * s)).into(),
-        3 => Cylinder::new(c - axis * s, c + axis * s, 0.5 * s, r.below(2) == 0).into(),
-        4 => Disk::new(c, axis, s).into(),
-        _ => {
-            let (u, v) = (r.dir() * s, r.dir() * s);
-            match Triangle::double_area(&[c, c + u, c + v]) > 1e-6 {
-                true => Triangle::new([c, c + u, c + v], None).into(),
-                false => Sphere::new(c, s).into(),
-            }
-        }
-    }
-}
-
-fn random_motion(r: &mut Random, shutter: [f32; 2]) -> Motion {
-    if r.below(2) == 0 {
-        return Motion::Velocity(r.point(3.0));
-    }
-    let n = 1 + r.below(4);
-    let span = shutter[1] - shutter[0];
-    let keys = (0..n)
-        .map(|k| Keyframe {
-            // Keys before, inside and after the shutter.
-            time: shutter[0] - 0.2 * span + 1.4 * span * k as f32 / n as f32,
-            translate: r.point(2.0),
-            rotate: r.rotation(),
-            scale: Vec3::new(r.f(0.5, 1.5), r.f(0.5, 1.5), r.f(0.5, 1.5)),
-        })
-        .collect();
-    Motion::keyframes(keys).expect("increasing finite keys")
-}
 
 struct Placed {
     shape: Shape,
@@ -69,7 +34,7 @@ fn random_scene(seed: u64) -> (SceneDesc, Vec<Placed>) {
     let mut placed = Vec::new();
     for _ in 0..n {
         let (c, s) = (r.point(5.0), r.f(0.05, 1.2));
-        let shape = random_shape(&mut r, c, s);
+        let shape = r.shape(c, s);
         let base = (r.below(4) == 0).then(|| {
             Transform::new(Affine3A::from_scale_rotation_translation(
                 Vec3::new(r.f(0.5, 2.0), r.f(0.5, 2.0), r.f(0.5, 2.0)),
@@ -78,7 +43,7 @@ fn random_scene(seed: u64) -> (SceneDesc, Vec<Placed>) {
             ))
             .expect("invertible")
         });
-        let motion = (r.below(3) != 0).then(|| random_motion(&mut r, desc.optics.shutter));
+        let motion = (r.below(3) != 0).then(|| r.motion(desc.optics.shutter));
         let object = ObjectDesc {
             name: None,
             shape: shape.clone(),

@@ -1,7 +1,7 @@
 //! `none`: every ray against every item. The reference every other accelerator is
 //! checked against, and the lecture's starting point.
 
-use super::TraversalStats;
+use super::{AccelKind, Accelerator, BlockTriangle, Closest, TraversalStats};
 use crate::math::{Aabb, Ray};
 
 #[derive(Clone, Debug)]
@@ -15,14 +15,23 @@ impl BruteForce {
             count: bounds.len() as u32,
         }
     }
+}
 
-    pub fn closest<F>(
+impl Accelerator for BruteForce {
+    const KIND: AccelKind = AccelKind::None;
+
+    fn build_over(bounds: &[Aabb], _: &[Option<BlockTriangle>]) -> Self {
+        Self::build(bounds)
+    }
+
+    #[inline]
+    fn closest<F>(
         &self,
         _ray: &Ray,
         mut t_max: f32,
         stats: &mut TraversalStats,
         mut test: F,
-    ) -> f32
+    ) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
@@ -32,10 +41,11 @@ impl BruteForce {
                 t_max = t;
             }
         }
-        t_max
+        Closest::of_callback(t_max)
     }
 
-    pub fn any<F>(&self, _ray: &Ray, t_max: f32, stats: &mut TraversalStats, mut test: F) -> bool
+    #[inline]
+    fn any<F>(&self, _ray: &Ray, t_max: f32, stats: &mut TraversalStats, mut test: F) -> bool
     where
         F: FnMut(u32, f32) -> bool,
     {
@@ -48,7 +58,7 @@ impl BruteForce {
         false
     }
 
-    pub fn memory_bytes(&self) -> usize {
+    fn memory_bytes(&self) -> usize {
         std::mem::size_of::<Self>()
     }
 }

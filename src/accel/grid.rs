@@ -10,16 +10,21 @@
 //! | cells | `LAMBDA · N` in all, `LAMBDA = 4` | per axis ∝ the scene's extent: `n_a = e_a · ∛(λN / V)` |
 //! | flat axes | 1 cell | an axis that would get < 1 cell gets 1, and the others share `λN` |
 //! | max per axis | 256 | at most 2²⁴ cells |
+//! | reference budget | 16·N + 1024 | item references in all cells; where the resolution above would exceed it (items that overlap many cells, such as many coincident ones), each axis is scaled down by ∛(budget / references) until they fit: memory stays linear in N whatever the overlap |
 //! | padding | 1e-5 of the scene's size plus rounding of its coordinates | item boxes grow by it before insertion, so DDA rounding at a cell border cannot skip an item |
 //! | mailbox | none shared | an item is tested only in the first of its cells the ray visits (the visited cells inside an item's box form one run, because the walk is monotone on every axis), so each item is tested at most once per ray with no per-ray state beyond the previous cell |
 //! | stop | first cell whose exit lies beyond the best hit | hits found beyond the current cell are kept but do not end the walk |
 
-use super::TraversalStats;
+use super::{AccelKind, Accelerator, BlockTriangle, Closest, TraversalStats};
 use crate::math::{Aabb, Ray, Vec3};
 
 /// Cells per item, for a cubic scene.
 const LAMBDA: f64 = 4.0;
 const MAX_RES: u32 = 256;
+/// Item references all cells' lists may hold: this many per item, plus [`BUDGET_BASE`]
+/// (as the octree's budget).
+const BUDGET_PER_ITEM: u64 = 16;
+const BUDGET_BASE: u64 = 1024;
 
 /// The cells an item was inserted into: the box `lo..=hi` of cell coordinates, 12 bytes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,6 +36,13 @@ struct CellRange {
 const _: () = assert!(std::mem::size_of::<CellRange>() == 12);
 
 impl CellRange {
+    /// How many cells the range covers.
+    fn cells(&self) -> u64 {
+        (0..3)
+            .map(|a| u64::from(self.hi[a] - self.lo[a]) + 1)
+            .product()
+    }
+
     #[inline]
     fn contains(&self, c: [i32; 3]) -> bool {
         (0..3).all(|a| c[a] >= self.lo[a] as i32 && c[a] <= self.hi[a] as i32)
@@ -70,26 +82,22 @@ impl Grid {
             min: scene.min - pad,
             max: scene.max + pad,
         };
-        let res = resolution(grid_box.extent(), bounds.len());
-        let res_v = Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
-        let cell_size = grid_box.extent() / res_v;
-        let mut grid = Self {
-            bounds: grid_box,
-            res,
-            cell_size,
-            inv_cell_size: cell_size.recip(),
-            cell_start: vec![],
-            cell_items: vec![],
-            item_cells: Vec::with_capacity(bounds.len()),
+        // The cells' lists hold at most the budget: where items overlap so much that the
+        // resolution the count asks for would exceed it, a coarser grid (each axis
+        // scaled by the cube root of budget / references, until it fits; one cell holds
+        // every item once).
+        let budget = BUDGET_PER_ITEM * bounds.len() as u64 + BUDGET_BASE;
+        let mut res = resolution(grid_box.extent(), bounds.len());
+        let mut grid = loop {
+            let grid = Self::empty_cells(grid_box, res, bounds, pad);
+            let refs: u64 = grid.item_cells.iter().map(CellRange::cells).sum();
+            if refs <= budget || res == [1; 3] {
+                break grid;
+            }
+            let f = (budget as f64 / refs as f64).cbrt();
+            res = res.map(|r| ((r as f64 * f) as u32).max(1));
         };
-        for b in bounds {
-            let lo = grid.cell_of(b.min - pad);
-            let hi = grid.cell_of(b.max + pad);
-            grid.item_cells.push(CellRange {
-                lo: lo.map(|c| c as u16),
-                hi: hi.map(|c| c as u16),
-            });
-        }
+        let res = grid.res;
         // Counting sort into cells: count, prefix-sum, fill.
         let cells = (res[0] * res[1] * res[2]) as usize;
         let mut start = vec![0u32; cells + 1];
@@ -112,16 +120,34 @@ impl Grid {
         grid
     }
 
+    /// The grid of `res` cells over `grid_box`, with each item's cell range but no
+    /// cell lists yet.
+    fn empty_cells(grid_box: Aabb, res: [u32; 3], bounds: &[Aabb], pad: f32) -> Self {
+        let res_v = Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
+        let cell_size = grid_box.extent() / res_v;
+        let mut grid = Self {
+            bounds: grid_box,
+            res,
+            cell_size,
+            inv_cell_size: cell_size.recip(),
+            cell_start: vec![],
+            cell_items: vec![],
+            item_cells: Vec::with_capacity(bounds.len()),
+        };
+        for b in bounds {
+            let lo = grid.cell_of(b.min - pad);
+            let hi = grid.cell_of(b.max + pad);
+            grid.item_cells.push(CellRange {
+                lo: lo.map(|c| c as u16),
+                hi: hi.map(|c| c as u16),
+            });
+        }
+        grid
+    }
+
     /// Cells per axis.
     pub fn resolution(&self) -> [u32; 3] {
         self.res
-    }
-
-    pub fn memory_bytes(&self) -> usize {
-        std::mem::size_of::<Self>()
-            + self.cell_start.len() * 4
-            + self.cell_items.len() * 4
-            + self.item_cells.len() * std::mem::size_of::<CellRange>()
     }
 
     /// Cell coordinates of a point, clamped into the grid.
@@ -223,20 +249,35 @@ impl Grid {
         w.prev
             .is_none_or(|p| !self.item_cells[item as usize].contains(p))
     }
+}
+
+impl Accelerator for Grid {
+    const KIND: AccelKind = AccelKind::Grid;
+
+    fn build_over(bounds: &[Aabb], _: &[Option<BlockTriangle>]) -> Self {
+        Self::build(bounds)
+    }
+
+    fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.cell_start.len() * 4
+            + self.cell_items.len() * 4
+            + self.item_cells.len() * std::mem::size_of::<CellRange>()
+    }
 
     #[inline]
-    pub fn closest<F>(
+    fn closest<F>(
         &self,
         ray: &Ray,
         mut t_max: f32,
         stats: &mut TraversalStats,
         mut test: F,
-    ) -> f32
+    ) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
         let Some(mut w) = self.walk(ray, t_max) else {
-            return t_max;
+            return Closest::of_callback(t_max);
         };
         loop {
             stats.nodes += 1;
@@ -251,13 +292,13 @@ impl Grid {
             // The best hit lies inside this cell (or before it): no later cell can hold a
             // nearer one. This also ends the walk where the segment ends.
             if t_max <= w.t_exit() || !self.advance(&mut w) {
-                return t_max;
+                return Closest::of_callback(t_max);
             }
         }
     }
 
     #[inline]
-    pub fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, mut test: F) -> bool
+    fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, mut test: F) -> bool
     where
         F: FnMut(u32, f32) -> bool,
     {
@@ -395,20 +436,24 @@ mod tests {
         // Closest: item 0 (box x ∈ [0.5, 1.5]) is hit at t = 1.5, inside the first cell
         // (x ∈ [0.5, 1.67]): the walk stops there.
         let mut stats = TraversalStats::default();
-        let t = g.closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
-            let t = 1.5 + 2.0 * (i % 4) as f32;
-            (t < t_max).then_some(t)
-        });
+        let t = g
+            .closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
+                let t = 1.5 + 2.0 * (i % 4) as f32;
+                (t < t_max).then_some(t)
+            })
+            .t;
         assert_eq!((t, stats.nodes, stats.primitive_tests), (1.5, 1, 1));
         // Item 0 missed, item 1 (x ∈ [2.5, 3.5], cells 1 and 2) hit on its far side at
         // t = 4.5 (x = 3.5): found in cell 1, which ends at t = 3.83, so the walk goes on
         // into cell 2 (ending at t = 5) and stops there without testing item 1 again.
         let mut stats = TraversalStats::default();
         let mut tested = vec![];
-        let t = g.closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
-            tested.push(i);
-            (i == 1 && 4.5 < t_max).then_some(4.5)
-        });
+        let t = g
+            .closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
+                tested.push(i);
+                (i == 1 && 4.5 < t_max).then_some(4.5)
+            })
+            .t;
         assert_eq!(t, 4.5);
         assert_eq!(tested, vec![0, 1]);
         assert_eq!(stats.nodes, 3);
@@ -475,7 +520,7 @@ mod tests {
         let empty = Grid::build(&[]);
         assert!(!empty.any(&short, f32::INFINITY, &mut stats, |_, _| true));
         assert_eq!(
-            empty.closest(&short, 7.0, &mut stats, |_, _| Some(1.0)),
+            empty.closest(&short, 7.0, &mut stats, |_, _| Some(1.0)).t,
             7.0
         );
     }

@@ -5,16 +5,22 @@
 //! item and calls back into the scene to test an item against the ray (the leaf callback
 //! of tray_rust). The one exception is the default `bvh` ([`WideBvh`]): told which items
 //! are plain triangles, it stores and tests those itself, eight at a time, with a kernel
-//! that computes exactly what the scalar triangle test does. The closed set of
-//! accelerators is the [`Accel`] enum, matched once per ray; traversal inside is
-//! monomorphised over the callback.
+//! that computes exactly what the scalar triangle test does. Each accelerator implements
+//! [`Accelerator`]; the closed set of them is the [`Accel`] enum, matched once per ray;
+//! traversal inside is monomorphised over the callback. The SAH hierarchies share one
+//! builder (`sah.rs`: `bvh2` stores its binary tree, `bvh` collapses it eight-wide), and
+//! the binary ones one walk (`binary.rs`: `bvh2` over boxes, `sphere-tree` over spheres).
+//! Every structure's memory is linear in the item count however the items overlap (the
+//! grid and octree cap their item references at 16 an item plus 1024).
 //!
 //! Every accelerator is checked against [`BruteForce`], the reference (see `tests/`).
 
+mod binary;
 mod brute_force;
 mod bvh2;
 mod grid;
 mod octree;
+mod sah;
 mod sphere_tree;
 mod spheres;
 pub mod wide;
@@ -58,6 +64,8 @@ pub struct Closest {
 }
 
 impl Closest {
+    /// The result of an accelerator that tests every item through the callback.
+    #[inline]
     fn of_callback(t: f32) -> Closest {
         Closest { t, triangle: None }
     }
@@ -146,9 +154,107 @@ impl FromStr for AccelKind {
     }
 }
 
-/// A built accelerator over items `0..bounds.len()`.
-#[derive(Clone, Debug)]
-pub enum Accel {
+/// What every accelerator does: it is built from one box per item, and finds a ray's
+/// closest hit or any hit through the caller's test of one item. Adding an accelerator
+/// is implementing this trait and naming the type once in the list that makes the
+/// [`Accel`] enum.
+pub trait Accelerator: Sized {
+    /// Its name for `--accel` and `[render] accel`.
+    const KIND: AccelKind;
+
+    /// Builds over items `0..bounds.len()`, told which are plain triangles (see
+    /// [`Accel::build_with_triangles`]; only the wide BVH uses that).
+    fn build_over(bounds: &[Aabb], triangles: &[Option<BlockTriangle>]) -> Self;
+
+    /// Closest hit, as [`Accel::closest`].
+    fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
+    where
+        F: FnMut(u32, f32) -> Option<f32>;
+
+    /// Any hit, as [`Accel::any`].
+    fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
+    where
+        F: FnMut(u32, f32) -> bool;
+
+    /// Bytes of memory the structure itself holds (not the primitives).
+    fn memory_bytes(&self) -> usize;
+}
+
+/// The closed set of accelerators: the [`Accel`] enum with one variant per
+/// [`Accelerator`], and its dispatch, one `match` per query.
+macro_rules! accelerators {
+    ($($variant:ident($ty:ty)),* $(,)?) => {
+        /// A built accelerator over items `0..bounds.len()`.
+        #[derive(Clone, Debug)]
+        pub enum Accel {
+            $($variant($ty)),*
+        }
+
+        impl Accel {
+            /// [`Accel::build`], told which items are plain triangles (`triangles[i]`, as
+            /// for [`WideBvh::build_with_triangles`]; the list may be shorter than
+            /// `bounds`). The wide BVH tests those itself, eight at a time; the others
+            /// ignore the list.
+            pub fn build_with_triangles(
+                kind: AccelKind,
+                bounds: &[Aabb],
+                triangles: &[Option<BlockTriangle>],
+            ) -> Accel {
+                $(if kind == <$ty>::KIND {
+                    return Accel::$variant(<$ty>::build_over(bounds, triangles));
+                })*
+                unreachable!("every kind is in the list")
+            }
+
+            pub fn kind(&self) -> AccelKind {
+                match self {
+                    $(Accel::$variant(_) => <$ty>::KIND),*
+                }
+            }
+
+            /// Closest hit. `test(item, t_max)` intersects one item and returns its hit
+            /// parameter if it is below `t_max`; the caller's closure keeps whatever else
+            /// it needs. The accelerator narrows `t_max` to each hit it is told of. Items
+            /// built as triangles (see [`Accel::build_with_triangles`]) may be tested
+            /// without the callback: the result then names the winner (see [`Closest`]).
+            #[inline]
+            pub fn closest<F>(
+                &self,
+                ray: &Ray,
+                t_max: f32,
+                stats: &mut TraversalStats,
+                test: F,
+            ) -> Closest
+            where
+                F: FnMut(u32, f32) -> Option<f32>,
+            {
+                match self {
+                    $(Accel::$variant(a) => a.closest(ray, t_max, stats, test)),*
+                }
+            }
+
+            /// Any hit: stops at the first item for which `test(item, t_max)` is true.
+            #[inline]
+            pub fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
+            where
+                F: FnMut(u32, f32) -> bool,
+            {
+                match self {
+                    $(Accel::$variant(a) => a.any(ray, t_max, stats, test)),*
+                }
+            }
+
+            /// Bytes of memory the structure itself holds (not the primitives).
+            pub fn memory_bytes(&self) -> usize {
+                match self {
+                    $(Accel::$variant(a) => a.memory_bytes()),*
+                }
+            }
+        }
+    };
+}
+
+accelerators! {
     BruteForce(BruteForce),
     Spheres(Spheres),
     SphereTree(SphereTree),
@@ -162,89 +268,6 @@ impl Accel {
     /// The one factory: builds the structure `kind` names over the items' bounds.
     pub fn build(kind: AccelKind, bounds: &[Aabb]) -> Accel {
         Accel::build_with_triangles(kind, bounds, &[])
-    }
-
-    /// [`Accel::build`], told which items are plain triangles (`triangles[i]`, as for
-    /// [`WideBvh::build_with_triangles`]; the list may be shorter than `bounds`). The wide
-    /// BVH tests those itself, eight at a time; the others ignore the list.
-    pub fn build_with_triangles(
-        kind: AccelKind,
-        bounds: &[Aabb],
-        triangles: &[Option<BlockTriangle>],
-    ) -> Accel {
-        match kind {
-            AccelKind::None => Accel::BruteForce(BruteForce::build(bounds)),
-            AccelKind::Spheres => Accel::Spheres(Spheres::build(bounds)),
-            AccelKind::SphereTree => Accel::SphereTree(SphereTree::build(bounds)),
-            AccelKind::Grid => Accel::Grid(Grid::build(bounds)),
-            AccelKind::Octree => Accel::Octree(Octree::build(bounds)),
-            AccelKind::Bvh2 => Accel::Bvh2(Bvh2::build(bounds)),
-            AccelKind::Bvh => Accel::Bvh(WideBvh::build_with_triangles(bounds, triangles)),
-        }
-    }
-
-    pub fn kind(&self) -> AccelKind {
-        match self {
-            Accel::BruteForce(_) => AccelKind::None,
-            Accel::Spheres(_) => AccelKind::Spheres,
-            Accel::SphereTree(_) => AccelKind::SphereTree,
-            Accel::Grid(_) => AccelKind::Grid,
-            Accel::Octree(_) => AccelKind::Octree,
-            Accel::Bvh2(_) => AccelKind::Bvh2,
-            Accel::Bvh(_) => AccelKind::Bvh,
-        }
-    }
-
-    /// Closest hit. `test(item, t_max)` intersects one item and returns its hit parameter
-    /// if it is below `t_max`; the caller's closure keeps whatever else it needs. The
-    /// accelerator narrows `t_max` to each hit it is told of. Items built as triangles
-    /// (see [`Accel::build_with_triangles`]) may be tested without the callback: the
-    /// result then names the winner (see [`Closest`]).
-    #[inline]
-    pub fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
-    where
-        F: FnMut(u32, f32) -> Option<f32>,
-    {
-        let t = match self {
-            Accel::BruteForce(a) => a.closest(ray, t_max, stats, test),
-            Accel::Spheres(a) => a.closest(ray, t_max, stats, test),
-            Accel::SphereTree(a) => a.closest(ray, t_max, stats, test),
-            Accel::Grid(a) => a.closest(ray, t_max, stats, test),
-            Accel::Octree(a) => a.closest(ray, t_max, stats, test),
-            Accel::Bvh2(a) => a.closest(ray, t_max, stats, test),
-            Accel::Bvh(a) => return a.closest(ray, t_max, stats, test),
-        };
-        Closest::of_callback(t)
-    }
-
-    /// Any hit: stops at the first item for which `test(item, t_max)` is true.
-    #[inline]
-    pub fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
-    where
-        F: FnMut(u32, f32) -> bool,
-    {
-        match self {
-            Accel::BruteForce(a) => a.any(ray, t_max, stats, test),
-            Accel::Spheres(a) => a.any(ray, t_max, stats, test),
-            Accel::SphereTree(a) => a.any(ray, t_max, stats, test),
-            Accel::Grid(a) => a.any(ray, t_max, stats, test),
-            Accel::Octree(a) => a.any(ray, t_max, stats, test),
-            Accel::Bvh2(a) => a.any(ray, t_max, stats, test),
-            Accel::Bvh(a) => a.any(ray, t_max, stats, test),
-        }
-    }
-
-    /// Bytes of memory the structure itself holds (not the primitives).
-    pub fn memory_bytes(&self) -> usize {
-        match self {
-            Accel::BruteForce(a) => a.memory_bytes(),
-            Accel::Spheres(a) => a.memory_bytes(),
-            Accel::SphereTree(a) => a.memory_bytes(),
-            Accel::Grid(a) => a.memory_bytes(),
-            Accel::Octree(a) => a.memory_bytes(),
-            Accel::Bvh2(a) => a.memory_bytes(),
-            Accel::Bvh(a) => a.memory_bytes(),
-        }
     }
 }
 

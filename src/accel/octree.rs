@@ -21,8 +21,8 @@
 //! computed by the same function in the build and in traversal, so both agree on every
 //! mid-plane to the bit.
 
-use super::TraversalStats;
 use super::grid::padding;
+use super::{AccelKind, Accelerator, BlockTriangle, Closest, TraversalStats};
 use crate::math::{Aabb, Ray, Vec3};
 
 const MAX_LEAF: usize = 4;
@@ -111,12 +111,6 @@ impl Octree {
             BUDGET_PER_ITEM * bounds.len() + 1024,
         );
         tree
-    }
-
-    pub fn memory_bytes(&self) -> usize {
-        std::mem::size_of::<Self>()
-            + self.nodes.len() * std::mem::size_of::<Node>()
-            + self.items.len() * 4
     }
 
     pub fn node_count(&self) -> usize {
@@ -224,15 +218,29 @@ impl Octree {
             cur = stack[sp];
         }
     }
+}
+
+impl Accelerator for Octree {
+    const KIND: AccelKind = AccelKind::Octree;
+
+    fn build_over(bounds: &[Aabb], _: &[Option<BlockTriangle>]) -> Self {
+        Self::build(bounds)
+    }
+
+    fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.nodes.len() * std::mem::size_of::<Node>()
+            + self.items.len() * 4
+    }
 
     #[inline]
-    pub fn closest<F>(
+    fn closest<F>(
         &self,
         ray: &Ray,
         mut t_max: f32,
         stats: &mut TraversalStats,
         mut test: F,
-    ) -> f32
+    ) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
@@ -249,11 +257,11 @@ impl Octree {
             // The best hit lies in this leaf (or before it): later leaves lie beyond.
             t_max <= e.t1
         });
-        t_max
+        Closest::of_callback(t_max)
     }
 
     #[inline]
-    pub fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, mut test: F) -> bool
+    fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, mut test: F) -> bool
     where
         F: FnMut(u32, f32) -> bool,
     {
@@ -632,10 +640,12 @@ mod tests {
         let run = |t_hit: f32| {
             let mut counts = [0; 5];
             let mut stats = TraversalStats::default();
-            let t = tree.closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
-                counts[i as usize] += 1;
-                (i == 1 && t_hit < t_max).then_some(t_hit)
-            });
+            let t = tree
+                .closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
+                    counts[i as usize] += 1;
+                    (i == 1 && t_hit < t_max).then_some(t_hit)
+                })
+                .t;
             (t, counts, stats.nodes)
         };
         // Item 1 hit at its near end x = 2 (t = 3), inside the first leaf: the walk

@@ -9,31 +9,35 @@
 //! | leaf size | ≤ 2 items | items tested in a leaf after its sphere |
 //! | node sphere | centre of the node's box, radius to the farthest corner of its items' boxes | never larger than the box's own sphere |
 //! | order | nearer child (by sphere entry) first | closest-hit prunes children beyond the best hit |
-//! | stack | 64 entries | enough for 2⁶³ items with median splits |
+//! | walk | `binary.rs`, shared with `bvh2` | a stack of 73 entries, enough for any median-split tree |
 
-use super::TraversalStats;
+use super::binary::{Node, Tree, Volume};
 use super::spheres::{BoundingSphere, SphereRay};
+use super::{AccelKind, Accelerator, BlockTriangle, Closest, TraversalStats};
 use crate::math::{Aabb, Ray, Vec3};
 
-/// One node, 24 bytes: its sphere, then either the index of the first of two adjacent
-/// children (`count == 0`) or a range `first..first + count` of `items`.
-#[derive(Clone, Copy, Debug)]
-#[repr(C)]
-struct Node {
-    sphere: BoundingSphere,
-    first: u32,
-    count: u32,
-}
-
-const _: () = assert!(std::mem::size_of::<Node>() == 24);
+const _: () = assert!(std::mem::size_of::<Node<BoundingSphere>>() == 24);
 
 const MAX_LEAF: usize = 2;
-const STACK: usize = 64;
+
+impl Volume for BoundingSphere {
+    type Query = SphereRay;
+    const COUNT_POPPED: bool = true;
+
+    #[inline]
+    fn query(ray: &Ray) -> SphereRay {
+        SphereRay::new(ray)
+    }
+
+    #[inline]
+    fn enter(&self, q: &SphereRay, t_max: f32) -> Option<f32> {
+        self.hit(q, t_max)
+    }
+}
 
 #[derive(Clone, Debug)]
 pub struct SphereTree {
-    nodes: Vec<Node>,
-    items: Vec<u32>,
+    tree: Tree<BoundingSphere>,
 }
 
 impl SphereTree {
@@ -43,7 +47,7 @@ impl SphereTree {
         if !bounds.is_empty() {
             let centroids: Vec<Vec3> = bounds.iter().map(|b| b.center()).collect();
             nodes.push(Node {
-                sphere: BoundingSphere {
+                volume: BoundingSphere {
                     center: Vec3::ZERO,
                     radius: 0.0,
                 },
@@ -52,119 +56,37 @@ impl SphereTree {
             });
             split(bounds, &centroids, &mut nodes, 0, &mut items, 0);
         }
-        Self { nodes, items }
+        Self {
+            tree: Tree { nodes, items },
+        }
     }
+}
 
-    pub fn memory_bytes(&self) -> usize {
-        std::mem::size_of::<Self>()
-            + self.nodes.len() * std::mem::size_of::<Node>()
-            + self.items.len() * 4
+impl Accelerator for SphereTree {
+    const KIND: AccelKind = AccelKind::SphereTree;
+
+    fn build_over(bounds: &[Aabb], _: &[Option<BlockTriangle>]) -> Self {
+        Self::build(bounds)
     }
 
     #[inline]
-    pub fn closest<F>(
-        &self,
-        ray: &Ray,
-        mut t_max: f32,
-        stats: &mut TraversalStats,
-        mut test: F,
-    ) -> f32
+    fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
-        let Some(root) = self.nodes.first() else {
-            return t_max;
-        };
-        let sr = SphereRay::new(ray);
-        stats.nodes += 1;
-        if root.sphere.hit(&sr, t_max).is_none() {
-            return t_max;
-        }
-        let mut stack = [0u32; STACK];
-        let mut sp = 0usize;
-        let mut node = 0u32;
-        loop {
-            let n = &self.nodes[node as usize];
-            if n.count > 0 {
-                for &item in &self.items[n.first as usize..(n.first + n.count) as usize] {
-                    stats.primitive_tests += 1;
-                    if let Some(t) = test(item, t_max) {
-                        t_max = t;
-                    }
-                }
-            } else {
-                let (a, b) = (n.first, n.first + 1);
-                stats.nodes += 2;
-                let ta = self.nodes[a as usize].sphere.hit(&sr, t_max);
-                let tb = self.nodes[b as usize].sphere.hit(&sr, t_max);
-                match (ta, tb) {
-                    (Some(ta), Some(tb)) => {
-                        let (near, far) = if ta <= tb { (a, b) } else { (b, a) };
-                        if sp < STACK {
-                            stack[sp] = far;
-                            sp += 1;
-                        }
-                        node = near;
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        node = a;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        node = b;
-                        continue;
-                    }
-                    (None, None) => {}
-                }
-            }
-            // Pop, re-testing each sphere against the narrowed segment.
-            loop {
-                if sp == 0 {
-                    return t_max;
-                }
-                sp -= 1;
-                node = stack[sp];
-                stats.nodes += 1;
-                if self.nodes[node as usize].sphere.hit(&sr, t_max).is_some() {
-                    break;
-                }
-            }
-        }
+        Closest::of_callback(self.tree.closest(ray, t_max, stats, test))
+    }
+
+    fn memory_bytes(&self) -> usize {
+        self.tree.memory_bytes()
     }
 
     #[inline]
-    pub fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, mut test: F) -> bool
+    fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
     where
         F: FnMut(u32, f32) -> bool,
     {
-        if self.nodes.is_empty() {
-            return false;
-        }
-        let sr = SphereRay::new(ray);
-        let mut stack = [0u32; STACK];
-        let mut sp = 1usize;
-        while sp > 0 {
-            sp -= 1;
-            let n = &self.nodes[stack[sp] as usize];
-            stats.nodes += 1;
-            if n.sphere.hit(&sr, t_max).is_none() {
-                continue;
-            }
-            if n.count > 0 {
-                for &item in &self.items[n.first as usize..(n.first + n.count) as usize] {
-                    stats.primitive_tests += 1;
-                    if test(item, t_max) {
-                        return true;
-                    }
-                }
-            } else if sp + 2 <= STACK {
-                stack[sp] = n.first + 1;
-                stack[sp + 1] = n.first;
-                sp += 2;
-            }
-        }
-        false
+        self.tree.any(ray, t_max, stats, test)
     }
 }
 
@@ -173,7 +95,7 @@ impl SphereTree {
 fn split(
     bounds: &[Aabb],
     centroids: &[Vec3],
-    nodes: &mut Vec<Node>,
+    nodes: &mut Vec<Node<BoundingSphere>>,
     index: usize,
     items: &mut [u32],
     offset: usize,
@@ -183,7 +105,7 @@ fn split(
     let sphere = BoundingSphere::enclosing(node_box.center(), boxes);
     if items.len() <= MAX_LEAF {
         nodes[index] = Node {
-            sphere,
+            volume: sphere,
             first: offset as u32,
             count: items.len() as u32,
         };
@@ -202,7 +124,7 @@ fn split(
     nodes.push(nodes[index]);
     nodes.push(nodes[index]);
     nodes[index] = Node {
-        sphere,
+        volume: sphere,
         first: first as u32,
         count: 0,
     };
@@ -229,38 +151,39 @@ mod tests {
     fn median_build_is_balanced_and_spheres_hold_their_items() {
         let tree = SphereTree::build(&row(8));
         // 8 items, leaves of 2: 4 leaves, 3 inner nodes.
-        assert_eq!(tree.nodes.len(), 7);
-        let root = tree.nodes[0].sphere;
+        assert_eq!(tree.tree.nodes.len(), 7);
+        let root = tree.tree.nodes[0].volume;
         // Centre x = 35, farthest corner (−1, ±1, ±1): sqrt(36² + 1 + 1).
         assert!((root.center.x - 35.0).abs() < 1e-5);
         assert!((root.radius - (36.0f32 * 36.0 + 2.0).sqrt()).abs() < 1e-3);
         // Every sphere holds every corner of every item box below it (that is what makes
         // skipping a missed subtree safe; children's spheres need not nest).
         fn items_below(tree: &SphereTree, node: usize, out: &mut Vec<u32>) {
-            let n = tree.nodes[node];
+            let n = tree.tree.nodes[node];
             if n.count > 0 {
-                out.extend(&tree.items[n.first as usize..(n.first + n.count) as usize]);
+                out.extend(&tree.tree.items[n.first as usize..(n.first + n.count) as usize]);
             } else {
                 items_below(tree, n.first as usize, out);
                 items_below(tree, n.first as usize + 1, out);
             }
         }
         let boxes = row(8);
-        for (k, n) in tree.nodes.iter().enumerate() {
+        for (k, n) in tree.tree.nodes.iter().enumerate() {
             let mut below = vec![];
             items_below(&tree, k, &mut below);
             for &i in &below {
                 let b = boxes[i as usize];
                 for corner in [b.min, b.max, Vec3::new(b.min.x, b.max.y, b.min.z)] {
-                    assert!((corner - n.sphere.center).length() <= n.sphere.radius);
+                    assert!((corner - n.volume.center).length() <= n.volume.radius);
                 }
             }
         }
         let mut leaf_items: Vec<u32> = tree
+            .tree
             .nodes
             .iter()
             .filter(|n| n.count > 0)
-            .flat_map(|n| tree.items[n.first as usize..(n.first + n.count) as usize].to_vec())
+            .flat_map(|n| tree.tree.items[n.first as usize..(n.first + n.count) as usize].to_vec())
             .collect();
         leaf_items.sort();
         assert_eq!(leaf_items, (0..8).collect::<Vec<_>>());
@@ -273,11 +196,13 @@ mod tests {
         let ray = Ray::new(Vec3::new(-5.0, 0.0, 0.0), Vec3::X);
         let mut stats = TraversalStats::default();
         let mut tested = vec![];
-        let t = tree.closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
-            tested.push(i);
-            let t = 4.0 + 10.0 * i as f32;
-            (t < t_max).then_some(t)
-        });
+        let t = tree
+            .closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
+                tested.push(i);
+                let t = 4.0 + 10.0 * i as f32;
+                (t < t_max).then_some(t)
+            })
+            .t;
         assert_eq!(t, 4.0);
         // The first leaf holds items 0 and 1; every other subtree starts beyond t = 4.
         tested.sort();
@@ -288,7 +213,9 @@ mod tests {
         // A ray beside the row tests nothing.
         let miss = Ray::new(Vec3::new(-5.0, 20.0, 0.0), Vec3::X);
         let mut stats = TraversalStats::default();
-        let t = tree.closest(&miss, f32::INFINITY, &mut stats, |_, _| Some(0.0));
+        let t = tree
+            .closest(&miss, f32::INFINITY, &mut stats, |_, _| Some(0.0))
+            .t;
         assert_eq!((t, stats.primitive_tests), (f32::INFINITY, 0));
         // Any-hit finds item 5 only if the segment reaches it.
         let mut stats = TraversalStats::default();

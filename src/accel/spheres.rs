@@ -11,7 +11,7 @@
 //!
 //! [`BoundingSphere`] is shared with `sphere-tree`.
 
-use super::TraversalStats;
+use super::{AccelKind, Accelerator, BlockTriangle, Closest, TraversalStats};
 use crate::math::{Aabb, Ray, Vec3};
 
 /// A sphere known to contain some items, 16 bytes: centre then radius (padded at build).
@@ -106,15 +106,23 @@ impl Spheres {
             spheres: bounds.iter().map(|&b| BoundingSphere::of_box(b)).collect(),
         }
     }
+}
+
+impl Accelerator for Spheres {
+    const KIND: AccelKind = AccelKind::Spheres;
+
+    fn build_over(bounds: &[Aabb], _: &[Option<BlockTriangle>]) -> Self {
+        Self::build(bounds)
+    }
 
     #[inline]
-    pub fn closest<F>(
+    fn closest<F>(
         &self,
         ray: &Ray,
         mut t_max: f32,
         stats: &mut TraversalStats,
         mut test: F,
-    ) -> f32
+    ) -> Closest
     where
         F: FnMut(u32, f32) -> Option<f32>,
     {
@@ -128,11 +136,11 @@ impl Spheres {
                 }
             }
         }
-        t_max
+        Closest::of_callback(t_max)
     }
 
     #[inline]
-    pub fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, mut test: F) -> bool
+    fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, mut test: F) -> bool
     where
         F: FnMut(u32, f32) -> bool,
     {
@@ -149,7 +157,7 @@ impl Spheres {
         false
     }
 
-    pub fn memory_bytes(&self) -> usize {
+    fn memory_bytes(&self) -> usize {
         std::mem::size_of::<Self>() + self.spheres.len() * std::mem::size_of::<BoundingSphere>()
     }
 }
@@ -209,11 +217,13 @@ mod tests {
         let ray = Ray::new(Vec3::ZERO, Vec3::Z);
         let mut stats = TraversalStats::default();
         let mut tested = vec![];
-        let t = acc.closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
-            tested.push(i);
-            let t = [4.0, 4.0, 19.0][i as usize];
-            (t < t_max).then_some(t)
-        });
+        let t = acc
+            .closest(&ray, f32::INFINITY, &mut stats, |i, t_max| {
+                tested.push(i);
+                let t = [4.0, 4.0, 19.0][i as usize];
+                (t < t_max).then_some(t)
+            })
+            .t;
         assert_eq!(t, 4.0);
         // Item 2's sphere starts at 20 − √3 > 4 once item 0 has narrowed t_max.
         assert_eq!(tested, vec![0]);

@@ -21,8 +21,16 @@
 //! the choice of cuts minimises the nodes' area alone; the leaves' costs decide the
 //! order of a node's children (cheapest subtree first).
 
-use super::build::{BNode, Collapsed, TRAVERSAL_COST};
 use super::{EMPTY_SLOT, LEAF_BIT, Node8, WIDTH};
+use crate::accel::sah::{BNode, TRAVERSAL_COST};
+
+/// The collapsed tree: nodes (the root is node 0), leaves as ranges of `items`, and the
+/// items (the input indices in leaf order). Items with non-finite bounds are left out.
+pub(super) struct Collapsed {
+    pub nodes: Vec<Node8>,
+    pub leaves: Vec<(u32, u32)>,
+    pub items: Vec<u32>,
+}
 
 /// The programme's answer for one binary node: `forest[i]` for `i` slots (index 0
 /// unused) and how it was reached: `cut[i] = 0` for the node in one slot, else the slots

@@ -28,16 +28,15 @@ mod order;
 mod packet;
 mod pages;
 mod plan;
+mod rays;
 mod traverse;
 mod triangles;
 
 pub use block::BlockTriangle;
-pub use triangles::{
-    Hit, MAX_TRIANGLES, ORDER_MIN, TooManyTriangles, TraceOptions, Tracing, TriangleBvh,
-    TriangleRay,
-};
+pub use rays::{Hit, Tracing, TriangleRay};
+pub use triangles::{MAX_TRIANGLES, ORDER_MIN, TooManyTriangles, TraceOptions, TriangleBvh};
 
-use super::{Bvh2, Closest, TraversalStats, TriangleHit};
+use super::{AccelKind, Accelerator, Bvh2, Closest, TraversalStats, TriangleHit};
 use crate::math::{Aabb, Ray, Vec3};
 use block::{BlockStore, block_hits};
 use lanes::{Lanes, Portable};
@@ -196,14 +195,6 @@ impl WideBvh {
         }
     }
 
-    pub fn memory_bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<Node8>()
-            + self.leaves.len() * std::mem::size_of::<Leaf>()
-            + self.items.len() * 4
-            + self.blocks.memory_bytes()
-            + self.small.as_ref().map_or(0, |b| b.memory_bytes())
-    }
-
     pub fn node_count(&self) -> usize {
         self.nodes.len()
     }
@@ -211,24 +202,6 @@ impl WideBvh {
     /// Triangle blocks (leaves with at least one plain triangle).
     pub fn block_count(&self) -> usize {
         self.block_count
-    }
-
-    /// Closest hit, as [`super::Accel::closest`].
-    #[inline]
-    pub fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
-    where
-        F: FnMut(u32, f32) -> Option<f32>,
-    {
-        if let Some(b) = &self.small {
-            return Closest::of_callback(b.closest(ray, t_max, stats, test));
-        }
-        #[cfg(target_arch = "x86_64")]
-        if let Some(l) = self.avx2 {
-            // SAFETY: `detect` (at build) found AVX2, FMA, BMI1, BMI2 and LZCNT on this
-            // CPU, the features `closest_avx2` is compiled for.
-            return unsafe { self.closest_avx2(l, ray, t_max, stats, test) };
-        }
-        self.closest_with(Portable, ray, t_max, stats, test)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -300,24 +273,6 @@ impl WideBvh {
             |_| std::ptr::null(),
         );
         Closest { t: t_max, triangle }
-    }
-
-    /// Any hit, as [`super::Accel::any`].
-    #[inline]
-    pub fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
-    where
-        F: FnMut(u32, f32) -> bool,
-    {
-        if let Some(b) = &self.small {
-            return b.any(ray, t_max, stats, test);
-        }
-        #[cfg(target_arch = "x86_64")]
-        if let Some(l) = self.avx2 {
-            // SAFETY: `detect` (at build) found AVX2, FMA, BMI1, BMI2 and LZCNT, the
-            // features `any_avx2` is compiled for.
-            return unsafe { self.any_avx2(l, ray, t_max, stats, test) };
-        }
-        self.any_with(Portable, ray, t_max, stats, test)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -408,6 +363,56 @@ impl WideBvh {
         F: FnMut(u32, f32) -> bool,
     {
         self.any_with(Portable, ray, t_max, stats, test)
+    }
+}
+
+impl Accelerator for WideBvh {
+    const KIND: AccelKind = AccelKind::Bvh;
+
+    fn build_over(bounds: &[Aabb], triangles: &[Option<BlockTriangle>]) -> Self {
+        Self::build_with_triangles(bounds, triangles)
+    }
+
+    #[inline]
+    fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
+    where
+        F: FnMut(u32, f32) -> Option<f32>,
+    {
+        if let Some(b) = &self.small {
+            return b.closest(ray, t_max, stats, test);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(l) = self.avx2 {
+            // SAFETY: `detect` (at build) found AVX2, FMA, BMI1, BMI2 and LZCNT on this
+            // CPU, the features `closest_avx2` is compiled for.
+            return unsafe { self.closest_avx2(l, ray, t_max, stats, test) };
+        }
+        self.closest_with(Portable, ray, t_max, stats, test)
+    }
+
+    #[inline]
+    fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
+    where
+        F: FnMut(u32, f32) -> bool,
+    {
+        if let Some(b) = &self.small {
+            return b.any(ray, t_max, stats, test);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(l) = self.avx2 {
+            // SAFETY: `detect` (at build) found AVX2, FMA, BMI1, BMI2 and LZCNT, the
+            // features `any_avx2` is compiled for.
+            return unsafe { self.any_avx2(l, ray, t_max, stats, test) };
+        }
+        self.any_with(Portable, ray, t_max, stats, test)
+    }
+
+    fn memory_bytes(&self) -> usize {
+        self.nodes.len() * std::mem::size_of::<Node8>()
+            + self.leaves.len() * std::mem::size_of::<Leaf>()
+            + self.items.len() * 4
+            + self.blocks.memory_bytes()
+            + self.small.as_ref().map_or(0, |b| b.memory_bytes())
     }
 }
 

@@ -26,8 +26,8 @@
 //! passes of 10 bits. It is stable, so the order depends on the rays alone, not on the
 //! threads.
 
+use super::rays::{CHUNK, Hit, TriangleRay};
 use super::traverse::prefetch;
-use super::triangles::{CHUNK, Hit, TriangleRay};
 use crate::math::{Aabb, Vec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};

@@ -19,7 +19,7 @@
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 use std::time::Duration;
 
-use super::Tracing;
+use super::rays::Tracing;
 
 /// Chunks each way at the start, before the first choice.
 const TRIAL: u64 = 4;
