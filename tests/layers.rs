@@ -232,7 +232,7 @@ fn sibling_edges(lib: &Library) -> BTreeMap<Vec<String>, BTreeSet<(String, Strin
 }
 
 /// Circles still being taken apart; each entry is a module on one. Empty is the goal.
-const KNOWN_CIRCLES: &[&str] = &["accel::wide::order", "accel::wide::triangles"];
+const KNOWN_CIRCLES: &[&str] = &[];
 
 #[test]
 fn no_import_circles_between_sibling_modules() {
