@@ -382,12 +382,16 @@ fn viewer_opens_draws_the_render_reacts_to_input_and_closes() {
         (d0 - d1).abs() < 1e-3 * d0,
         "orbit keeps the distance: {d0} → {d1}"
     );
-    // 30 pixels of a window 96 wide, 180° for the width: a 56.25° turn, a chord of
-    // 2·d·sin(28.125°) = 0.943·d.
+    // 30 pixels of a window 96 wide, 180° for the width: a 56.25° turn about `up`, a
+    // chord of 2·h·sin(28.125°) with h the eye's distance from the `up` axis through
+    // look_at.
     let chord = (cam1.position - cam0.position).length();
+    let off = cam0.position - cam0.look_at;
+    let h = (off - cam0.up * off.dot(cam0.up)).length();
+    let expected = 2.0 * h * 28.125f32.to_radians().sin();
     assert!(
-        (chord / d0 - 0.943).abs() < 0.01,
-        "the drag turned the eye by 56.25°: chord {chord} at distance {d0}"
+        (chord / expected - 1.0).abs() < 0.01,
+        "the drag turned the eye by 56.25°: chord {chord}, expected {expected}"
     );
 
     // 3. W flies forward: eye and look_at move together, along the view direction.
