@@ -218,5 +218,5 @@ def test_a_model_file_renders():
     assert [o.type for o in scene.objects] == ["plane", "mesh"]
     assert scene.render(width=32, height=24).array.shape == (24, 32, 3)
     ids = scene.aov("object-id", width=32, height=24)[..., 0]
-    # The framing camera puts the model in the middle, the backdrop above the horizon.
-    assert ids[12, 16] == 1 and ids[0, 0] == -1
+    # The framing camera puts the model in the middle, over the ground plane under it.
+    assert ids[12, 16] == 1 and ids[23, 0] == 0
