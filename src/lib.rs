@@ -28,6 +28,7 @@
 pub mod accel;
 pub mod bench;
 pub mod camera;
+pub mod farm;
 pub mod geometry;
 pub mod inspect;
 pub mod interaction;

@@ -24,6 +24,7 @@ const LAYERS: &[&str] = &[
     "render",
     "inspect",
     "bench",
+    "farm",
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {

@@ -489,7 +489,7 @@ fn model_flags_are_for_models() {
             "--no-ground",
             "--studio-lights",
             "never",
-            "--frame",
+            "--reframe",
             "--width",
             "8",
             "--height",

@@ -3,7 +3,7 @@
 //!
 //! | part | default | override ([`ModelSetup`]; flags of `whitted render`) |
 //! |---|---|---|
-//! | camera | the file's first perspective camera, else one framing the bounding sphere from the front (+z) and a little above | `frame`: always frame (`--frame`) |
+//! | camera | the file's first perspective camera, else one framing the bounding sphere from the front (+z) and a little above | `frame`: always frame (`--reframe`) |
 //! | ground | a plane just under the model's lowest point, a light grey checker whose squares are a power of ten near a fifth of the model's size | `ground: false` (`--no-ground`) |
 //! | lights | the file's lights; without any, a key light (above, left of the camera) and a dimmer fill light (right, lower) | `studio_lights`: `Always`, `Never` (`--studio-lights always\|never`) |
 //! | samples | 4 per pixel (stratified) | `samples` (`--samples`) |

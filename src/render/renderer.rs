@@ -55,10 +55,25 @@ pub struct RenderOutput {
 
 /// Renders `scene` with its own settings.
 pub fn render(scene: &Scene, options: &RenderOptions) -> RenderOutput {
+    let full = (0, 0, scene.settings.width, scene.settings.height);
+    render_region(scene, options, full)
+}
+
+/// Renders the pixels `[x0, x1) × [y0, y1)` of the image (clipped to it) into an image of
+/// that size, each pixel bit for bit what [`render`] gives it: with a filter, the samples
+/// of the pixels within the filter's reach around the region are traced too, and only
+/// their splats that land inside it are kept.
+pub fn render_region(
+    scene: &Scene,
+    options: &RenderOptions,
+    (x0, y0, x1, y1): (u32, u32, u32, u32),
+) -> RenderOutput {
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    let region = (x0.min(w), y0.min(h), x1.min(w), y1.min(h));
     let threads = options.threads.unwrap_or(0);
     match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-        Ok(pool) => pool.install(|| render_in_pool(scene, options)),
-        Err(_) => render_in_pool(scene, options),
+        Ok(pool) => pool.install(|| render_in_pool(scene, options, region)),
+        Err(_) => render_in_pool(scene, options, region),
     }
 }
 
@@ -77,12 +92,29 @@ enum TileOut {
 /// A finished tile: its corner, what it produced, and what tracing it cost.
 type TileResult = (u32, u32, TileOut, RayStats);
 
-fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
+fn render_in_pool(
+    scene: &Scene,
+    options: &RenderOptions,
+    region: (u32, u32, u32, u32),
+) -> RenderOutput {
     let start = Instant::now();
-    let (w, h) = (scene.settings.width, scene.settings.height);
+    let s = &scene.settings;
+    let (w, h) = (s.width, s.height);
+    let (rx0, ry0, rx1, ry1) = region;
+    // The pixels whose samples are traced: the region, grown by the filter's reach when
+    // samples are splatted across pixels.
+    let reach = if s.filter.is_pixel_box() {
+        0
+    } else {
+        s.filter.reach()
+    };
+    let (sx0, sy0) = (rx0.saturating_sub(reach), ry0.saturating_sub(reach));
+    let (sx1, sy1) = ((rx1 + reach).min(w), (ry1 + reach).min(h));
     let tile = options.tile.unwrap_or(TILE).max(1);
-    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(tile))
-        .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| (tx * tile, ty * tile)))
+    let tiles: Vec<(u32, u32)> = (0..(sy1 - sy0).div_ceil(tile))
+        .flat_map(|ty| {
+            (0..(sx1 - sx0).div_ceil(tile)).map(move |tx| (sx0 + tx * tile, sy0 + ty * tile))
+        })
         .collect();
     let done = AtomicUsize::new(0);
     let total = w as usize * h as usize;
@@ -92,7 +124,7 @@ fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
             if options.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                 return None;
             }
-            let rect = (x0, y0, (x0 + tile).min(w), (y0 + tile).min(h));
+            let rect = (x0, y0, (x0 + tile).min(sx1), (y0 + tile).min(sy1));
             let (out, stats) = render_tile(scene, rect);
             let pixels = ((rect.2 - x0) * (rect.3 - y0)) as usize;
             let n = done.fetch_add(pixels, Ordering::Relaxed) + pixels;
@@ -102,7 +134,8 @@ fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
             Some((x0, y0, out, stats))
         })
         .collect();
-    let mut image = Image::new(w, h);
+    let (rw, rh) = (rx1 - rx0, ry1 - ry0);
+    let mut image = Image::new(rw, rh);
     let mut stats = RayStats::default();
     let mut complete = true;
     let mut adaptive = None;
@@ -113,25 +146,26 @@ fn render_in_pool(scene: &Scene, options: &RenderOptions) -> RenderOutput {
             continue;
         };
         stats += s;
-        let tw = tile.min(w - x0);
+        let tw = tile.min(sx1 - x0);
+        // Plain tiles lie inside the region (no reach): placed relative to its corner.
         match out {
-            TileOut::Pixels(pixels) => place(&mut image, x0, y0, tw, pixels),
+            TileOut::Pixels(pixels) => place(&mut image, x0 - rx0, y0 - ry0, tw, pixels),
             TileOut::Adaptive(pixels, a) => {
                 *adaptive.get_or_insert_with(AdaptiveStats::default) += a;
-                place(&mut image, x0, y0, tw, pixels);
+                place(&mut image, x0 - rx0, y0 - ry0, tw, pixels);
             }
             TileOut::Splats(sp) => {
                 if film.is_empty() {
-                    film = vec![[0; 4]; w as usize * h as usize];
+                    film = vec![[0; 4]; rw as usize * rh as usize];
                 }
-                sp.add_to(&mut film, w);
+                sp.add_to(&mut film, region);
             }
             TileOut::AdaptiveSplats(sp, a) => {
                 *adaptive.get_or_insert_with(AdaptiveStats::default) += a;
                 if film.is_empty() {
-                    film = vec![[0; 4]; w as usize * h as usize];
+                    film = vec![[0; 4]; rw as usize * rh as usize];
                 }
-                sp.add_to(&mut film, w);
+                sp.add_to(&mut film, region);
             }
         }
     }
@@ -333,11 +367,16 @@ impl Splats {
         }
     }
 
-    fn add_to(&self, film: &mut [[i64; 4]], width: u32) {
-        for j in 0..self.h {
-            for i in 0..self.w {
-                let src = &self.acc[(j * self.w + i) as usize];
-                let dst = &mut film[((self.y0 + j) * width + self.x0 + i) as usize];
+    /// Adds the sums that fall inside `region` (`[x0, x1) × [y0, y1)` of the image) to
+    /// `film`, the region's sums row by row.
+    fn add_to(&self, film: &mut [[i64; 4]], (rx0, ry0, rx1, ry1): (u32, u32, u32, u32)) {
+        let width = rx1 - rx0;
+        let (ix0, ix1) = (self.x0.max(rx0), (self.x0 + self.w).min(rx1));
+        let (iy0, iy1) = (self.y0.max(ry0), (self.y0 + self.h).min(ry1));
+        for y in iy0..iy1 {
+            for x in ix0..ix1 {
+                let src = &self.acc[((y - self.y0) * self.w + x - self.x0) as usize];
+                let dst = &mut film[((y - ry0) * width + x - rx0) as usize];
                 for c in 0..4 {
                     dst[c] += src[c];
                 }

@@ -125,6 +125,8 @@ pub struct SceneDesc {
     pub moving: Vec<MovingObjectDesc>,
     /// Repairs loaders made (skipped faces, missing textures), for the user to see.
     pub warnings: Vec<String>,
+    /// How the scene changes from frame to frame (`[animation]`); `None`: a still.
+    pub animation: Option<super::animation::Animation>,
 }
 
 impl SceneDesc {

@@ -2,6 +2,7 @@
 //! build in code) and what the renderer consumes ([`Scene`]: validated, with primitives
 //! laid out and an accelerator built over them).
 
+pub mod animation;
 mod builtin;
 mod desc;
 

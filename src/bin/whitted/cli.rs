@@ -21,6 +21,11 @@ pub enum Command {
     /// Render a scene file, a model file (.obj, .ply, .gltf, .glb) or the built-in scene to
     /// an image.
     Render(RenderArgs),
+    /// Assemble the tiles of one render (`render --tile I/N`) into the whole image.
+    Merge(MergeArgs),
+    /// Split renders over a Slurm cluster: `farm slurm` writes the job, `farm status`
+    /// reports it.
+    Farm(crate::farm::FarmArgs),
     /// Check a scene file without rendering it.
     Validate {
         /// The scene file (TOML).
@@ -90,9 +95,34 @@ pub struct RenderArgs {
     pub no_ground: bool,
     /// A model file: frame it with a camera of its own even if the file has a camera.
     #[arg(long)]
-    pub frame: bool,
+    pub reframe: bool,
     /// A model file: when to add the key and fill lights: auto (when the file has no
     /// lights; the default), always, never.
     #[arg(long, value_name = "WHEN")]
     pub studio_lights: Option<whitted::io::model::StudioLights>,
+    /// Render only tile I of N (1 ≤ I ≤ N; the N tiles cover the image once) into an
+    /// OpenEXR part (`-o part.exr`) for `whitted merge`.
+    #[arg(long, value_name = "I/N")]
+    pub tile: Option<String>,
+    /// Render these frames of the scene's animation: `A..B`, `A..BxSTEP`, `1,3,7` or a
+    /// mixture; the output name's run of `#` becomes the zero-padded frame number
+    /// (`-o out/frame_####.png`). Frames already on disk are skipped.
+    #[arg(long, value_name = "LIST")]
+    pub frames: Option<String>,
+    /// Render this one frame of the scene's animation.
+    #[arg(long, value_name = "N")]
+    pub frame: Option<u32>,
+    /// Render frames again even when their file exists.
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The tiles (OpenEXR parts written by `render --tile`), every tile once, any order.
+    #[arg(required = true)]
+    pub parts: Vec<PathBuf>,
+    /// The whole image: .png, .ppm, .exr or .pfm, the bytes one `render` writes.
+    #[arg(short, long)]
+    pub output: PathBuf,
 }

@@ -8,18 +8,21 @@ mod bench_rays;
 mod cli;
 mod explain;
 mod info;
+mod farm;
 mod view;
 
 use anyhow::Context;
 use clap::Parser;
-use cli::{Cli, Command, RenderArgs};
+use cli::{Cli, Command, MergeArgs, RenderArgs};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use whitted::io::model::ModelSetup;
+use whitted::farm::TileSpec;
 use whitted::io::{ImageFormat, write_image};
+use whitted::render::render_region;
 use whitted::render::{RenderOptions, RenderOutput, render};
 use whitted::scene::{Scene, SceneDesc};
 
@@ -60,6 +63,8 @@ fn main() -> ExitCode {
             ..RenderArgs::default()
         }),
         Some(Command::Render(args)) => run_render(args),
+        Some(Command::Merge(args)) => run_merge(args),
+        Some(Command::Farm(args)) => farm::run_farm(args),
         Some(Command::Validate { scene }) => run_validate(&scene),
         Some(Command::Explain(args)) => explain::run_explain(args),
         Some(Command::Bench(args)) => bench::run_bench(args),
@@ -193,6 +198,10 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
         ImageFormat::from_path(h).map_err(input_error)?;
     }
     explain::check_aovs(&args.aov, &args.output)?;
+    let tile = match &args.tile {
+        None => None,
+        Some(t) => Some(check_tile_flag(t, &args)?),
+    };
     let setup = model_setup(&args)?;
     let mut desc = load_with(args.scene.as_deref(), &setup)?;
     let r = &mut desc.render;
@@ -209,6 +218,10 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
         .scene
         .as_ref()
         .map_or("<built-in scene>".into(), |p| p.display().to_string());
+    let frames = frame_flags(&args, &desc)?;
+    if let Some(frames) = frames {
+        return run_sequence(desc, &args, &frames, tile, &scene_name);
+    }
     let scene =
         Scene::build(desc).map_err(|e| input_error(anyhow::anyhow!("{scene_name}: {e}")))?;
 
@@ -226,6 +239,13 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
         cancel: Some(&CANCEL),
         tile: None,
     };
+    if let Some(spec) = tile {
+        let done = render_tile(&scene, &args, &args.output, spec, None, &options)?;
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        return Ok(if done { 0 } else { EXIT_INTERRUPTED });
+    }
     let out = render(&scene, &options);
     if let Some(b) = &bar {
         b.finish_and_clear();
@@ -257,7 +277,7 @@ fn model_setup(args: &RenderArgs) -> Result<ModelSetup, Failure> {
         .is_some_and(whitted::io::mesh::is_asset_path);
     let given = [
         (args.no_ground, "--no-ground"),
-        (args.frame, "--frame"),
+        (args.reframe, "--reframe"),
         (args.studio_lights.is_some(), "--studio-lights"),
     ];
     if let Some((_, flag)) = given.iter().find(|g| g.0 && !is_model) {
@@ -268,10 +288,205 @@ fn model_setup(args: &RenderArgs) -> Result<ModelSetup, Failure> {
     let d = ModelSetup::default();
     Ok(ModelSetup {
         ground: !args.no_ground,
-        frame: args.frame,
+        frame: args.reframe,
         studio_lights: args.studio_lights.unwrap_or(d.studio_lights),
         samples: d.samples,
     })
+}
+
+/// Parses `--tile I/N` and checks the flags around it.
+fn check_tile_flag(text: &str, args: &RenderArgs) -> Result<TileSpec, Failure> {
+    let spec = TileSpec::parse(text).map_err(|e| {
+        input_error(anyhow::anyhow!(
+            "--tile {text}: column {}: {}",
+            e.column,
+            e.message
+        ))
+    })?;
+    if ImageFormat::from_path(&args.output).ok() != Some(ImageFormat::Exr) {
+        return Err(input_error(anyhow::anyhow!(
+            "--tile writes an OpenEXR part: name the output `.exr`, not `{}`",
+            args.output.display()
+        )));
+    }
+    if args.heatmap.is_some() || !args.aov.is_empty() {
+        return Err(input_error(anyhow::anyhow!(
+            "--tile renders a part of the image: --heatmap and --aov are for whole images"
+        )));
+    }
+    Ok(spec)
+}
+
+/// `render --tile I/N`: the tile's pixels, bit for bit those of a whole render, into an
+/// OpenEXR part at `path` whose data window is the tile's place. False when interrupted
+/// (nothing is written then).
+fn render_tile(
+    scene: &Scene,
+    args: &RenderArgs,
+    path: &Path,
+    spec: TileSpec,
+    frame: Option<u32>,
+    options: &RenderOptions,
+) -> Result<bool, Failure> {
+    let s = &scene.settings;
+    let rect = spec
+        .rect(s.width, s.height)
+        .map_err(|e| input_error(anyhow::anyhow!("--tile {spec}: {}", e.message)))?;
+    let attrs = whitted::farm::tile_attributes(
+        args.scene.as_deref(),
+        whitted::scene::default_scene_toml(),
+        s,
+        frame,
+    )
+    .context("cannot read the scene to record its identity")?;
+    let out = render_region(scene, options, rect);
+    eprintln!("{}", summary(scene, &out));
+    if !out.complete {
+        eprintln!("interrupted: tile {spec} not written");
+        return Ok(false);
+    }
+    whitted::farm::write_tile(path, out.image, (s.width, s.height), spec, attrs)
+        .context("the tile was not saved")?;
+    eprintln!(
+        "wrote {} (tile {spec}: [{}, {}) x [{}, {}))",
+        path.display(),
+        rect.0,
+        rect.2,
+        rect.1,
+        rect.3
+    );
+    Ok(true)
+}
+
+/// The frames `--frames`/`--frame` ask for; an animated scene without them renders its
+/// first frame. `None`: a still.
+fn frame_flags(args: &RenderArgs, desc: &SceneDesc) -> Result<Option<Vec<u32>>, Failure> {
+    let frames = match (&args.frames, args.frame) {
+        (Some(_), Some(_)) => {
+            return Err(input_error(anyhow::anyhow!(
+                "give --frames or --frame, not both"
+            )));
+        }
+        (Some(text), None) => whitted::farm::frames::parse_frames(text).map_err(|e| {
+            input_error(anyhow::anyhow!(
+                "--frames {text}: column {}: {}",
+                e.column,
+                e.message
+            ))
+        })?,
+        (None, Some(f)) => vec![f],
+        (None, None) => match &desc.animation {
+            None => return Ok(None),
+            Some(a) => vec![a.frames.map_or(0, |f| f.0)],
+        },
+    };
+    if frames.len() > 1 && !whitted::farm::frames::has_frame_pattern(&args.output) {
+        return Err(input_error(anyhow::anyhow!(
+            "{} frames into one file: put a run of # in the output name for the frame number, e.g. -o out/frame_####.png",
+            frames.len()
+        )));
+    }
+    if args.heatmap.is_some() || !args.aov.is_empty() {
+        return Err(input_error(anyhow::anyhow!(
+            "--heatmap and --aov are for stills, not frames of a sequence"
+        )));
+    }
+    Ok(Some(frames))
+}
+
+/// Renders `frames` of the scene (each into its own file, or tile of it), loading the
+/// scene once and building what does not move once; frames already on disk are skipped
+/// unless `--overwrite`.
+fn run_sequence(
+    desc: SceneDesc,
+    args: &RenderArgs,
+    frames: &[u32],
+    tile: Option<TileSpec>,
+    scene_name: &str,
+) -> Result<u8, Failure> {
+    use whitted::scene::animation::Sequence;
+    let mut seq = Sequence::new(desc);
+    seq.check(frames)
+        .map_err(|e| input_error(anyhow::anyhow!("{scene_name}: {e}")))?;
+    let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
+    let (mut rendered, mut skipped) = (0, 0);
+    for &frame in frames {
+        let path = whitted::farm::frames::frame_path(&args.output, frame);
+        if !args.overwrite && path.is_file() {
+            skipped += 1;
+            continue;
+        }
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create `{}`", dir.display()))?;
+        }
+        let scene = seq
+            .scene(frame)
+            .map_err(|e| input_error(anyhow::anyhow!("{scene_name}: {e}")))?;
+        let bar = progress_bar();
+        let progress = |done: usize, total: usize| {
+            if let Some(b) = &bar {
+                b.set_length(total as u64);
+                b.set_position(done as u64);
+            }
+        };
+        let options = RenderOptions {
+            threads: args.threads.map(|t| t as usize),
+            progress: Some(&progress),
+            cancel: Some(&CANCEL),
+            tile: None,
+        };
+        eprint!("frame {frame}: ");
+        let done = match tile {
+            Some(spec) => render_tile(scene, args, &path, spec, Some(frame), &options)?,
+            None => {
+                let out = render(scene, &options);
+                eprintln!("{}", summary(scene, &out));
+                if out.complete {
+                    write_image(&path, &out.image).context("the frame was not saved")?;
+                    eprintln!("wrote {}", path.display());
+                }
+                out.complete
+            }
+        };
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        if !done {
+            eprintln!("interrupted: frame {frame} not written");
+            return Ok(EXIT_INTERRUPTED);
+        }
+        rendered += 1;
+    }
+    eprintln!(
+        "{} frames: {rendered} rendered, {skipped} already on disk{}",
+        frames.len(),
+        if skipped > 0 {
+            " (skipped; --overwrite renders them again)"
+        } else {
+            ""
+        }
+    );
+    Ok(0)
+}
+
+/// `merge`: every tile once, of one render, into the whole image.
+fn run_merge(args: MergeArgs) -> Result<u8, Failure> {
+    ImageFormat::from_path(&args.output).map_err(input_error)?;
+    match whitted::farm::merge_files(&args.parts, &args.output) {
+        Ok(image) => {
+            eprintln!(
+                "wrote {} ({}x{} from {} tiles)",
+                args.output.display(),
+                image.width,
+                image.height,
+                args.parts.len()
+            );
+            Ok(0)
+        }
+        Err(e @ whitted::farm::MergeError::Write(_)) => Err(e.into()),
+        Err(e) => Err(input_error(e)),
+    }
 }
 
 /// The `--heatmap` pass: the `tests` AOV (primitive and node tests per pixel, counted by

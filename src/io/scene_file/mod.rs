@@ -2,6 +2,7 @@
 //! a non-finite number or an impossible value is an error naming the file, line and column.
 //! The key reference is in `docs/scene-format.md`.
 
+mod animation;
 mod error;
 mod materials;
 mod objects;
@@ -66,6 +67,10 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<SceneDesc> {
             let table = Table::new(&src, item, "[[objects]] entry")?;
             objects::read_object_into(table, &names, &mut desc)?;
         }
+    }
+    if let Some(v) = root.get("animation") {
+        let t = Table::new(&src, v, "[animation]")?;
+        desc.animation = Some(animation::read_animation(&t, &desc)?);
     }
     root.finish()?;
     Ok(desc)
