@@ -142,7 +142,7 @@ fn a_job_array_merges_to_the_single_machine_frames_and_survives_a_cancel() {
 
     // Cancel one task mid-run: 4 frames a task (2 tasks, one per tile), with larger
     // frames so that a task runs long enough to be caught between its frames.
-    let big = ["--width", "160", "--height", "90", "--samples", "2"];
+    let big = ["--width", "480", "--height", "270", "--samples", "4"];
     let mut single = vec![
         "render",
         &scene,

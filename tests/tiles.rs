@@ -199,7 +199,7 @@ fn missing_duplicated_overlapping_and_foreign_tiles_are_refused_by_name() {
     assert!(e.to_string().contains("shifted.exr"), "{e}");
     // Not there at all.
     let gone = dir.join("gone.exr");
-    let e = merge_err(&[gone.clone()]);
+    let e = merge_err(std::slice::from_ref(&gone));
     assert_eq!(e.path(), Some(gone.as_path()));
     // The layout the files were cut with is the library's.
     assert_eq!(tiles::grid(8, 6, 4), Ok((2, 2)));

@@ -1,6 +1,6 @@
 //! What makes two renders the same render: a hash of the scene file, of every file it
-//! names (meshes, textures) and of the settings the render ran with (after command-line
-//! overrides). Tiles of one image must agree on it.
+//! names (meshes, textures: their contents, not their paths) and of the settings the
+//! render ran with (after command-line overrides). Tiles of one image must agree on it.
 
 use crate::scene::RenderSettings;
 use std::path::{Path, PathBuf};
@@ -76,8 +76,8 @@ pub fn scene_identity(
             let bytes = std::fs::read(p)?;
             h.field(&bytes);
             if let Ok(text) = std::str::from_utf8(&bytes) {
+                // Contents only: the same scene named by another path is the same scene.
                 for f in referenced_files(p, text) {
-                    h.field(f.to_string_lossy().as_bytes());
                     h.field(&std::fs::read(&f)?);
                 }
             }

@@ -70,7 +70,7 @@ impl TileSpec {
 pub fn grid(width: u32, height: u32, count: u32) -> Result<(u32, u32), SpecError> {
     let mut best: Option<((u32, u32), f64)> = None;
     for cols in 1..=count {
-        if count % cols != 0 {
+        if !count.is_multiple_of(cols) {
             continue;
         }
         let rows = count / cols;

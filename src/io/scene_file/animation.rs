@@ -44,7 +44,7 @@ pub fn read_animation(t: &Table, desc: &SceneDesc) -> Result<Animation> {
                 .with_help("add `frames = [first, last]` to [animation]"));
         }
         let axis = tt.vec3("axis", Vec3::Y)?;
-        if !(axis.length() > 1e-6) {
+        if axis.length() <= 1e-6 {
             let span = tt.get("axis").map_or(tt.header_span(), |x| x.span());
             return Err(tt.error(span, format!("`axis` {} has no direction", fmt_vec(axis))));
         }
@@ -130,7 +130,7 @@ fn read_camera_keys(t: &Table) -> Result<CameraTracks> {
         }
         if let Some(v) = kt.get("fov") {
             let f = number(t.src, v, "fov")?;
-            if !(f > 0.0 && f < 180.0) {
+            if f <= 0.0 || f >= 180.0 {
                 return Err(kt.error(v.span(), "`fov` must be between 0 and 180 degrees"));
             }
             c.fov.keys.push((frame, f));
