@@ -1,6 +1,7 @@
 //! Stage 8 — getting scenes in and images out: the TOML scene reader with located errors,
 //! and the image writers (atomic: a file is either complete or not written).
 
+pub mod access;
 pub mod exr_parts;
 pub mod image_out;
 pub mod load;

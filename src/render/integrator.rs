@@ -11,13 +11,61 @@
 //!   outside all), so nested and touching glass work;
 //! - a ray deeper than `max_depth` (the primary ray is depth 0) contributes black, and a
 //!   ray that hits nothing returns the background;
-//! - a ray that meets a `visible` area light before any object sees the light's colour.
+//! - a secondary ray whose weight in the pixel (the product of the `k_s`/`k_t` factors from
+//!   the camera down to it) is below [`MIN_RAY_WEIGHT`] is not traced, and one camera
+//!   sample traces at most [`MAX_TREE_RAYS`] secondary rays: the ray tree of two facing
+//!   glass surfaces grows as 2^depth, and this keeps any legal `max_depth` finite;
+//! - a ray that meets a `visible` area light before any object sees the light's colour;
+//! - what a camera ray returns is finite: see [`finite_radiance`].
 
 use super::RayStats;
 use crate::interaction::SurfaceInteraction;
 use crate::math::{Color, Ray, Rng, Vec3, offset_origin};
 use crate::scene::Scene;
 use crate::shading::{FresnelMode, LightSample, PhongTerms, optics, phong_light};
+
+/// The smallest weight in its pixel a secondary ray is traced with: 2^-13. A ray carrying
+/// radiance at most 1 behind a smaller weight changes the pixel by less than 1.22e-4, under
+/// half of the smallest 8-bit sRGB step (1/(255·12.92) = 3.0e-4 near black); float
+/// outputs change by at most this fraction of the radiance behind the ray.
+pub const MIN_RAY_WEIGHT: f32 = 1.0 / 8192.0;
+
+/// Most secondary rays (reflected and refracted) one camera sample traces, depth first
+/// with the refracted child before the reflected one; rays past the budget are not traced.
+/// Only surfaces whose `reflection + transmission` exceeds 1 (they add light) come near
+/// it: elsewhere [`MIN_RAY_WEIGHT`] leaves far fewer rays.
+pub const MAX_TREE_RAYS: u32 = 1 << 12;
+
+/// The largest radiance a camera ray returns, per channel: extreme but legal inputs (a
+/// light of colour 3e38, an MTL `Kd` of 3e38) would otherwise overflow to infinity.
+pub const MAX_RADIANCE: f32 = 1e20;
+
+/// A camera ray's radiance made safe to average and to write: NaN channels (from
+/// arithmetic on extreme inputs) become 0, the rest are clamped to `[0, MAX_RADIANCE]`.
+#[inline]
+pub fn finite_radiance(c: Color) -> Color {
+    let f = |v: f32| if v.is_nan() { 0.0 } else { v.clamp(0.0, MAX_RADIANCE) };
+    Color::new(f(c.x), f(c.y), f(c.z))
+}
+
+/// What one camera sample's ray tree may still spend: see [`MIN_RAY_WEIGHT`] and
+/// [`MAX_TREE_RAYS`].
+struct TreeBudget {
+    rays_left: u32,
+}
+
+impl TreeBudget {
+    /// Whether a child whose weight in the pixel is `weight` is traced (and spends one ray).
+    #[inline]
+    fn admit(&mut self, weight: f32) -> bool {
+        if weight >= MIN_RAY_WEIGHT && self.rays_left > 0 {
+            self.rays_left -= 1;
+            true
+        } else {
+            false
+        }
+    }
+}
 
 /// The transparent objects a ray is inside, innermost last, with their indices.
 /// Holds up to 8 levels of nesting; deeper entries are not recorded.
@@ -173,7 +221,9 @@ pub trait Recorder {
     /// Light number `index` at the current hit.
     #[inline(always)]
     fn light(&mut self, _index: usize, _event: LightEvent<'_>) {}
-    /// A child of `kind` and `weight` was not traced: it would be deeper than `max_depth`.
+    /// A child of `kind` and `weight` was not traced: it would be deeper than `max_depth`,
+    /// or its weight in the pixel is below [`MIN_RAY_WEIGHT`], or the sample's
+    /// [`MAX_TREE_RAYS`] are spent.
     #[inline(always)]
     fn cut_off(&mut self, _kind: RayKind, _weight: f32) {}
     /// The ray begun last travelled inside an absorbing object: its radiance is
@@ -219,22 +269,31 @@ impl<'a> Whitted<'a> {
         stats: &mut RayStats,
         recorder: &mut R,
     ) -> Color {
-        self.trace_ray(RayKind::Primary, 1.0, ray, depth, media, stats, recorder)
+        let mut budget = TreeBudget {
+            rays_left: MAX_TREE_RAYS,
+        };
+        let path = PathWeight {
+            local: 1.0,
+            in_pixel: 1.0,
+        };
+        let c = self.trace_ray(RayKind::Primary, path, ray, depth, media, stats, &mut budget, recorder);
+        finite_radiance(c)
     }
 
     #[allow(clippy::too_many_arguments)] // kind and weight only feed the recorder
     fn trace_ray<R: Recorder>(
         &self,
         kind: RayKind,
-        weight: f32,
+        weight: PathWeight,
         ray: &Ray,
         depth: u32,
         media: &MediumStack,
         stats: &mut RayStats,
+        budget: &mut TreeBudget,
         rec: &mut R,
     ) -> Color {
         let scene = self.scene;
-        rec.begin_ray(kind, depth, ray, weight);
+        rec.begin_ray(kind, depth, ray, weight.local);
         let color = if depth > scene.settings.max_depth {
             Color::ZERO
         } else {
@@ -247,7 +306,7 @@ impl<'a> Whitted<'a> {
                 }
                 (None, None) => self.absorb(scene.settings.background, media, f32::INFINITY, rec),
                 (None, Some(hit)) => {
-                    let c = self.shade(ray, &hit, depth, media, stats, rec);
+                    let c = self.shade(ray, &hit, depth, weight.in_pixel, media, stats, budget, rec);
                     self.absorb(c, media, hit.t, rec)
                 }
             }
@@ -329,13 +388,16 @@ impl<'a> Whitted<'a> {
         None
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn shade<R: Recorder>(
         &self,
         ray: &Ray,
         hit: &SurfaceInteraction,
         depth: u32,
+        in_pixel: f32,
         media: &MediumStack,
         stats: &mut RayStats,
+        budget: &mut TreeBudget,
         rec: &mut R,
     ) -> Color {
         let scene = self.scene;
@@ -429,7 +491,9 @@ impl<'a> Whitted<'a> {
                 k_t = m.transmission * (1.0 - f);
             }
             match optics::refract(ray.dir, normal, n1 / n2) {
-                Some(dir) if depth < scene.settings.max_depth => {
+                Some(dir)
+                    if depth < scene.settings.max_depth && budget.admit(in_pixel * k_t) =>
+                {
                     stats.refracted += 1;
                     let next = Ray {
                         origin: offset_origin(hit.point, -n_geo, scene.spawn_scale()),
@@ -437,7 +501,9 @@ impl<'a> Whitted<'a> {
                         time: ray.time,
                     };
                     let kind = RayKind::Refracted;
-                    color += k_t * self.trace_ray(kind, k_t, &next, depth + 1, &inner, stats, rec);
+                    let w = PathWeight::child(in_pixel, k_t);
+                    let c = self.trace_ray(kind, w, &next, depth + 1, &inner, stats, budget, rec);
+                    color += k_t * c;
                 }
                 Some(_) => rec.cut_off(RayKind::Refracted, k_t), // black
                 None => {
@@ -446,7 +512,7 @@ impl<'a> Whitted<'a> {
                 }
             }
         }
-        if k_r > 0.0 && depth < scene.settings.max_depth {
+        if k_r > 0.0 && depth < scene.settings.max_depth && budget.admit(in_pixel * k_r) {
             let mut dir = optics::reflect(ray.dir, n_shade);
             if dir.dot(n_geo) <= 0.0 {
                 dir = optics::reflect(ray.dir, n_geo); // a shading normal sent it inside
@@ -457,11 +523,30 @@ impl<'a> Whitted<'a> {
                 dir,
                 time: ray.time,
             };
-            color += k_r * self.trace_ray(reflected, k_r, &next, depth + 1, media, stats, rec);
+            let w = PathWeight::child(in_pixel, k_r);
+            let c = self.trace_ray(reflected, w, &next, depth + 1, media, stats, budget, rec);
+            color += k_r * c;
         } else if k_r > 0.0 {
             rec.cut_off(reflected, k_r);
         }
         color
+    }
+}
+
+/// A ray's weight in its parent (`local`, what the recorder sees) and in the pixel (the
+/// product of the local weights from the camera down).
+#[derive(Clone, Copy)]
+struct PathWeight {
+    local: f32,
+    in_pixel: f32,
+}
+
+impl PathWeight {
+    fn child(parent_in_pixel: f32, local: f32) -> Self {
+        Self {
+            local,
+            in_pixel: parent_in_pixel * local,
+        }
     }
 }
 
@@ -515,6 +600,23 @@ fn n_geo_or_shade(n_shade: Vec3, n_geo: Vec3, dir: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn radiance_is_finite_and_not_negative() {
+        let c = finite_radiance(Color::new(f32::NAN, f32::INFINITY, -2.0));
+        assert_eq!(c, Color::new(0.0, MAX_RADIANCE, 0.0));
+        assert_eq!(finite_radiance(Color::splat(0.25)), Color::splat(0.25));
+    }
+
+    #[test]
+    fn the_tree_budget_admits_by_weight_then_by_count() {
+        let mut b = TreeBudget { rays_left: 2 };
+        assert!(!b.admit(MIN_RAY_WEIGHT * 0.99));
+        assert_eq!(b.rays_left, 2, "a refused faint ray spends nothing");
+        assert!(b.admit(MIN_RAY_WEIGHT));
+        assert!(b.admit(1.0));
+        assert!(!b.admit(1.0));
+    }
 
     #[test]
     fn nested_media_give_the_innermost_index() {

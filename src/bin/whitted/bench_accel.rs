@@ -5,7 +5,7 @@
 //! take minutes on a large scene (`none`, `spheres`: every ray against every item) are
 //! skipped there, and the table says so.
 
-use crate::Failure;
+use crate::{Failure, input_error};
 use anyhow::Context;
 use clap::Args;
 use rayon::prelude::*;
@@ -42,7 +42,21 @@ pub struct TableArgs {
 /// Items above which the all-pairs accelerators are skipped.
 const BRUTE_MAX: usize = 20_000;
 
+/// The names `--scenes` takes.
+const SCENE_NAMES: [&str; 5] = ["spheres", "default", "mesh-50k", "mesh-1m", "file"];
+
 pub fn run_table(args: TableArgs) -> Result<u8, Failure> {
+    if let Some(bad) = args.scenes.iter().find(|s| !SCENE_NAMES.contains(&s.as_str())) {
+        return Err(input_error(anyhow::anyhow!(
+            "--scenes: unknown scene `{bad}` (known: {})",
+            SCENE_NAMES.join(", ")
+        )));
+    }
+    if args.scenes.iter().any(|s| s == "file") && args.mesh.is_none() {
+        return Err(input_error(anyhow::anyhow!(
+            "--scenes file needs --mesh FILE (the mesh to time)"
+        )));
+    }
     let wanted = |name: &str| args.scenes.is_empty() || args.scenes.iter().any(|s| s == name);
     let mut scenes: Vec<(String, SceneDesc)> = Vec::new();
     if wanted("spheres") {
@@ -62,7 +76,8 @@ pub fn run_table(args: TableArgs) -> Result<u8, Failure> {
     }
     if let Some(path) = &args.mesh {
         let desc = whitted::io::mesh::scene_from_asset(path)
-            .with_context(|| format!("cannot load {}", path.display()))?;
+            .with_context(|| format!("cannot load {}", path.display()))
+            .map_err(input_error)?;
         scenes.push((path.display().to_string(), desc));
     }
     let threads = rayon::current_num_threads();

@@ -14,6 +14,11 @@ use whitted::accel::AccelKind;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// Let the files a scene or model names (meshes, material libraries, buffers,
+    /// textures) come from DIR too, not only from the naming file's folder and the
+    /// scene's. Repeatable.
+    #[arg(long, global = true, value_name = "DIR")]
+    pub allow_path: Vec<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]

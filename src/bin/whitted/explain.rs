@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use whitted::accel::AccelKind;
 use whitted::inspect::aov::{AovKind, aov_paths, render_aovs, write_aov};
 use whitted::inspect::explain::{explain_pixel, to_dot, to_json, to_svg, to_text};
-use whitted::io::image_out::write_atomically;
+use whitted::io::image_out::{check_outputs as check_outputs_exist, write_atomically};
 use whitted::render::{RenderOptions, render};
 use whitted::scene::{Scene, SceneDesc};
 
@@ -110,7 +110,7 @@ pub fn run_explain(args: ExplainArgs) -> Result<u8, Failure> {
             write_atomically(path, text.as_bytes())?;
             eprintln!("wrote {}", path.display());
         }
-        None => print!("{text}"),
+        None => crate::print_out(&text)?,
     }
     Ok(0)
 }
@@ -123,20 +123,27 @@ fn aov_dir(output: &Path) -> &Path {
     }
 }
 
-/// Refuses AOV names whose files would overwrite the render itself (`-o depth.png
-/// --aov depth`); call before rendering.
-pub fn check_aovs(kinds: &[AovKind], output: &Path) -> Result<(), Failure> {
+/// Checks every file the render will write (the image, `--heatmap`, each `--aov` PNG and
+/// EXR) before rendering: each folder exists and is writable, and no two name the same
+/// file (`-o depth.png --aov depth`, `-o x.png --heatmap ./x.png`).
+pub fn check_outputs(
+    output: &Path,
+    heatmap: Option<&Path>,
+    kinds: &[AovKind],
+) -> Result<(), Failure> {
     let dir = aov_dir(output);
+    let mut aovs: Vec<PathBuf> = Vec::new();
     for &kind in kinds {
         let (png, exr) = aov_paths(dir, kind);
-        if png == output || exr == output {
-            return Err(input_error(anyhow::anyhow!(
-                "--aov {kind} would overwrite the render `{}`: choose another output name",
-                output.display()
-            )));
+        if !aovs.contains(&png) {
+            aovs.push(png);
+            aovs.push(exr);
         }
     }
-    Ok(())
+    let mut all: Vec<&Path> = vec![output];
+    all.extend(heatmap);
+    all.extend(aovs.iter().map(PathBuf::as_path));
+    check_outputs_exist(&all).map_err(input_error)
 }
 
 /// Computes and writes the AOVs `kinds` names beside `output` (each once).

@@ -57,6 +57,12 @@ fn input_error(error: impl Into<anyhow::Error>) -> Failure {
 fn main() -> ExitCode {
     quiet_on_closed_stdout();
     let cli = Cli::parse();
+    for dir in &cli.allow_path {
+        if let Err(e) = whitted::io::access::allow_dir(dir) {
+            eprintln!("error: --allow-path: {e}");
+            return ExitCode::from(EXIT_INPUT);
+        }
+    }
     let result = match cli.command {
         None => run_render(RenderArgs {
             output: "render.png".into(),
@@ -96,7 +102,9 @@ fn main() -> ExitCode {
 /// Ends the program quietly, with success, when the reader of its standard output has
 /// gone (`whitted bench | head`), as other command-line tools end on a closed pipe.
 /// Rust ignores SIGPIPE, so the write fails instead, and `println!` turns the failure
-/// into a panic with a backtrace; the hook catches that one panic and passes on others.
+/// into a panic with a backtrace; the hook catches that panic and passes on others. Any
+/// other failure to write standard output (`> /dev/full`) ends it with an error message
+/// and status 1.
 fn quiet_on_closed_stdout() {
     let report = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
@@ -110,11 +118,28 @@ fn quiet_on_closed_stdout() {
         let closed = ["os error 32)", "os error 232)"]
             .iter()
             .any(|code| message.ends_with(code));
-        if message.starts_with("failed printing to stdout") && closed {
-            std::process::exit(0);
+        if let Some(cause) = message.strip_prefix("failed printing to stdout") {
+            if closed {
+                std::process::exit(0);
+            }
+            let cause = cause.trim_start_matches(':').trim();
+            eprintln!("error: cannot write to standard output: {cause}");
+            std::process::exit(1);
         }
         report(info)
     }));
+}
+
+/// Writes `text` to standard output and flushes it: a closed pipe ends the program as
+/// [`quiet_on_closed_stdout`] says, any other failure is an error.
+fn print_out(text: &str) -> Result<(), Failure> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        Err(e) => Err(anyhow::anyhow!("cannot write to standard output: {e}").into()),
+    }
 }
 
 fn format_error(e: &anyhow::Error) -> String {
@@ -150,7 +175,7 @@ fn run_validate(path: &Path) -> Result<u8, Failure> {
     let desc = load(Some(path))?;
     let scene =
         Scene::build(desc).map_err(|e| input_error(anyhow::anyhow!("{}: {e}", path.display())))?;
-    println!("{}: ok ({})", path.display(), validate_summary(&scene));
+    print_out(&format!("{}: ok ({})\n", path.display(), validate_summary(&scene)))?;
     Ok(0)
 }
 
@@ -197,7 +222,10 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
     if let Some(h) = &args.heatmap {
         ImageFormat::from_path(h).map_err(input_error)?;
     }
-    explain::check_aovs(&args.aov, &args.output)?;
+    // A sequence makes its frames' folders as it writes them; a still's must exist.
+    if args.frames.is_none() && args.frame.is_none() {
+        explain::check_outputs(&args.output, args.heatmap.as_deref(), &args.aov)?;
+    }
     let tile = match &args.tile {
         None => None,
         Some(t) => Some(check_tile_flag(t, &args)?),

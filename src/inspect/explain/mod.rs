@@ -90,7 +90,8 @@ pub struct RayNode {
     pub lights: Vec<LightRecord>,
     /// Traced children in the order the integrator adds them (refracted, then reflected).
     pub children: Vec<RayNode>,
-    /// Children not traced because they would be deeper than `max_depth`.
+    /// Children not traced: they would be deeper than `max_depth`, or too faint to
+    /// matter (`render::integrator::MIN_RAY_WEIGHT`, `MAX_TREE_RAYS`).
     pub cut_off: Vec<CutOff>,
     /// The radiance this ray returns: `I_Phong + Σ weight·child.total`, times
     /// [`RayNode::absorbed`] when set.

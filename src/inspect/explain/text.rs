@@ -100,8 +100,13 @@ fn node_lines(n: &RayNode, max_depth: u32) -> Vec<String> {
         ));
     }
     for c in &n.cut_off {
+        let why = if n.depth >= max_depth {
+            format!("would be deeper than max depth {max_depth}")
+        } else {
+            "was not traced: its weight in the pixel is below 2^-13, or the sample's secondary rays are spent".to_string()
+        };
         l.push(format!(
-            "  {} = 0: the {} ray (weight {:.4}) would be deeper than max depth {max_depth}",
+            "  {} = 0: the {} ray (weight {:.4}) {why}",
             term_symbol(c.kind),
             c.kind.name(),
             c.weight

@@ -28,6 +28,7 @@
 //! dropped and counted in one warning for the whole file.
 
 use super::{AssetPart, MeshFileError, MeshOptions, Result, finish_parts};
+use crate::io::access::{self, Limit};
 use crate::camera::CameraDesc;
 use crate::geometry::Mesh;
 use crate::geometry::Repairs;
@@ -45,6 +46,10 @@ use std::sync::Arc;
 const MAX_DEPTH: usize = 64;
 /// Most node visits: a node listed as a child many times over can multiply visits.
 const MAX_VISITS: usize = 1 << 20;
+/// Most mesh placements (node visits that place a mesh): each is an instance with its own
+/// transform and bounds, so a node graph that multiplies them is refused here rather than
+/// by the memory limit.
+pub const MAX_PLACEMENTS: usize = 1 << 16;
 
 /// A light of the asset, in world space.
 #[derive(Clone, Debug, PartialEq)]
@@ -282,14 +287,11 @@ pub fn parse(path: &Path, bytes: &[u8], options: MeshOptions) -> Result<GltfAsse
         }
     }
     let doc = gltf::Document::from_json(root).map_err(|e| err(validation_message(e)))?;
-    let base = path.parent().unwrap_or(Path::new("."));
-    let buffers = gltf::import_buffers(&doc, Some(base), blob.map(<[u8]>::to_vec))
-        .map_err(|e| err(format!("cannot load buffer data: {e}")))?;
-    let buffers: Vec<&[u8]> = buffers.iter().map(|b| &b.0[..]).collect();
+    let buffers = load_buffers(path, &doc, blob)?;
+    let buffers: Vec<&[u8]> = buffers.iter().map(|b| &b[..]).collect();
 
     let mut loader = Loader {
         path,
-        base,
         doc: &doc,
         buffers: &buffers,
         options,
@@ -300,6 +302,7 @@ pub fn parse(path: &Path, bytes: &[u8], options: MeshOptions) -> Result<GltfAsse
         visits: 0,
         repairs: Repairs::default(),
         repaired_meshes: 0,
+        refused: None,
         asset: GltfAsset {
             parts: Vec::new(),
             camera: None,
@@ -333,6 +336,9 @@ pub fn parse(path: &Path, bytes: &[u8], options: MeshOptions) -> Result<GltfAsse
     for node in roots {
         loader.visit(&node, Affine3A::IDENTITY, 0)?;
     }
+    if let Some(e) = loader.refused {
+        return Err(err(e));
+    }
     let r = loader.repairs;
     if !r.is_empty() {
         let meshes = loader.repaired_meshes;
@@ -351,6 +357,83 @@ pub fn parse(path: &Path, bytes: &[u8], options: MeshOptions) -> Result<GltfAsse
         return Err(err("the file has no triangle meshes".into()));
     }
     Ok(asset)
+}
+
+/// The bytes of every buffer, read here rather than by the `gltf` crate (whose import
+/// panics on some URIs and reads any path): the GLB's BIN chunk, data URIs, and files
+/// that [`referenced_file`] allows. Each must hold at least its `byteLength`.
+fn load_buffers<'a>(
+    path: &Path,
+    doc: &gltf::Document,
+    blob: Option<&'a [u8]>,
+) -> Result<Vec<std::borrow::Cow<'a, [u8]>>> {
+    use std::borrow::Cow;
+    let mut out = Vec::new();
+    for buffer in doc.buffers() {
+        let e = |m: String| MeshFileError::new(path, format!("buffer {}: {m}", buffer.index()));
+        let data: Cow<[u8]> = match buffer.source() {
+            gltf::buffer::Source::Bin => Cow::Borrowed(
+                blob.ok_or_else(|| e("refers to the GLB's BIN chunk, which is absent".into()))?,
+            ),
+            gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => Cow::Owned(
+                data_uri(uri).ok_or_else(|| e("its data URI cannot be decoded".into()))?,
+            ),
+            gltf::buffer::Source::Uri(uri) => {
+                let file = referenced_file(path, uri).map_err(e)?;
+                Cow::Owned(
+                    access::read_input(&file, Limit::Mesh)
+                        .map_err(|m| e(format!("cannot read `{}`: {m}", file.display())))?,
+                )
+            }
+        };
+        if data.len() < buffer.length() {
+            return Err(e(format!(
+                "holds {} bytes, less than its byteLength {}",
+                data.len(),
+                buffer.length()
+            )));
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
+/// The file a (non-data) URI in glTF file `path` names: a relative reference, percent-
+/// decoded, inside the folders [`access::resolve_reference`] allows. URIs with a scheme
+/// (`file:`, `http:`) and absolute paths are refused.
+fn referenced_file(path: &Path, uri: &str) -> std::result::Result<std::path::PathBuf, String> {
+    let scheme = uri
+        .split_once(':')
+        .is_some_and(|(s, _)| !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)));
+    if scheme {
+        return Err(format!(
+            "URI `{}` has a scheme: only relative file names and data URIs are read",
+            printable(uri)
+        ));
+    }
+    let decoded = percent_decode_bytes(uri);
+    let name = match String::from_utf8(decoded) {
+        Ok(s) => s,
+        Err(_) => {
+            return Err(format!(
+                "URI `{}` does not decode to a UTF-8 file name",
+                printable(uri)
+            ));
+        }
+    };
+    if name.contains('\0') {
+        return Err(format!("URI `{}` holds a NUL byte", printable(uri)));
+    }
+    access::resolve_reference(path, Path::new(&name))
+}
+
+/// `s` shortened to 80 characters with control characters escaped, for messages.
+fn printable(s: &str) -> String {
+    let mut out: String = s.chars().take(80).flat_map(char::escape_debug).collect();
+    if s.chars().count() > 80 {
+        out.push('…');
+    }
+    out
 }
 
 /// Splits a GLB container into its JSON and BIN chunks, checking every length.
@@ -407,7 +490,6 @@ fn split_glb<'a>(path: &Path, b: &'a [u8]) -> Result<(&'a [u8], Option<&'a [u8]>
 
 struct Loader<'p, 'b> {
     path: &'p Path,
-    base: &'p Path,
     doc: &'b gltf::Document,
     buffers: &'b [&'b [u8]],
     options: MeshOptions,
@@ -420,6 +502,8 @@ struct Loader<'p, 'b> {
     /// Repairs of all meshes together, and how many meshes needed any.
     repairs: Repairs,
     repaired_meshes: usize,
+    /// The first image URI outside the folders references may reach: the load's error.
+    refused: Option<String>,
     asset: GltfAsset,
 }
 
@@ -450,6 +534,12 @@ impl<'b> Loader<'_, 'b> {
                     self.err(format!("node {} has a singular transform", node.index()))
                 })?)
             };
+            if self.asset.parts.len() >= MAX_PLACEMENTS {
+                return Err(self.err(format!(
+                    "the node tree places meshes over {MAX_PLACEMENTS} times (node {} is reached by many paths?)",
+                    node.index()
+                )));
+            }
             self.asset.parts.push(AssetPart {
                 name: node.name().or(mesh.name()).map(str::to_string),
                 mesh: m,
@@ -822,10 +912,14 @@ impl<'b> Loader<'_, 'b> {
             gltf::image::Source::Uri { uri, .. } if uri.starts_with("data:") => {
                 data_uri(uri).ok_or_else(|| "its data URI cannot be decoded".to_string())
             }
-            gltf::image::Source::Uri { uri, .. } => {
-                let file = self.base.join(percent_decode(uri));
-                std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))
-            }
+            gltf::image::Source::Uri { uri, .. } => match referenced_file(self.path, uri) {
+                Ok(file) => access::read_input(&file, Limit::Image)
+                    .map_err(|e| format!("cannot read {}: {e}", file.display())),
+                Err(e) => {
+                    self.refused.get_or_insert(format!("image {}: {e}", image.index()));
+                    Err(e)
+                }
+            },
         };
         let t = match bytes.map(|b| Texture::decode(&b, &name).map_err(|e| e.to_string())) {
             Ok(Ok(t)) => Some(Arc::new(t)),
@@ -902,7 +996,8 @@ pub fn map_material(
         reflection: m * (1.0 - r) * (1.0 - r),
         transmission: k_t,
         ior: if volume && k_t > 0.0 {
-            ior.filter(|i| i.is_finite() && *i > 0.0).unwrap_or(1.5)
+            ior.filter(|i| i.is_finite() && *i > 0.0 && *i <= 1000.0)
+                .unwrap_or(1.5)
         } else {
             1.0
         },
@@ -925,6 +1020,11 @@ pub(crate) fn data_uri(uri: &str) -> Option<Vec<u8>> {
 
 /// `%20` and friends in a relative URI.
 fn percent_decode(s: &str) -> String {
+    String::from_utf8_lossy(&percent_decode_bytes(s)).into_owned()
+}
+
+/// [`percent_decode`] to raw bytes.
+fn percent_decode_bytes(s: &str) -> Vec<u8> {
     let b = s.as_bytes();
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
@@ -941,7 +1041,7 @@ fn percent_decode(s: &str) -> String {
         out.push(b[i]);
         i += 1;
     }
-    String::from_utf8_lossy(&out).into_owned()
+    out
 }
 
 /// Writes a GLB of positions and triangles with `u32` indices (for tests and the load

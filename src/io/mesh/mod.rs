@@ -19,6 +19,7 @@ pub mod ply;
 
 use crate::camera::CameraDesc;
 use crate::geometry::Mesh;
+use crate::io::access::{self, Limit};
 use crate::math::{Aabb, Color, Transform, Vec3};
 use crate::scene::{MeshObjectDesc, SceneDesc};
 use crate::shading::{Light, Texture};
@@ -145,9 +146,11 @@ pub fn load_mesh(path: &Path, options: MeshOptions) -> Result<LoadedMesh> {
     }
 }
 
-/// Reads a whole file, naming it in the error.
+/// Reads a whole mesh file (a regular file within the size limit: [`crate::io::access`]),
+/// naming it in the error.
 pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|e| MeshFileError::new(path, format!("cannot read file: {e}")))
+    access::read_input(path, Limit::Mesh)
+        .map_err(|e| MeshFileError::new(path, format!("cannot read file: {e}")))
 }
 
 /// The common last step of every loader (see the module docs). `skipped_small` is the
@@ -234,21 +237,51 @@ fn repair_and_shade(
 }
 
 /// One textures cache per load, so materials sharing an image decode it once. A missing
-/// or broken image is a warning and `None` (the material keeps its plain colour).
+/// or broken image is a warning and `None` (the material keeps its plain colour); an
+/// image outside the folders a reference may reach ([`access::resolve_reference`]) is
+/// not read and is kept in `refused`, which the loader turns into its error.
 #[derive(Default)]
 pub struct TextureCache {
     loaded: HashMap<PathBuf, Option<Arc<Texture>>>,
+    pub refused: Option<String>,
 }
 
 impl TextureCache {
-    pub fn file(&mut self, path: &Path, warnings: &mut Vec<String>) -> Option<Arc<Texture>> {
+    /// The image `name` that file `referrer` names (relative to its folder).
+    pub fn file(
+        &mut self,
+        referrer: &Path,
+        name: &Path,
+        warnings: &mut Vec<String>,
+    ) -> Option<Arc<Texture>> {
+        let path = match access::resolve_reference(referrer, name) {
+            Ok(p) => p,
+            Err(e) if e.contains("outside the folders") => {
+                self.refused
+                    .get_or_insert_with(|| format!("texture {e}"));
+                return None;
+            }
+            Err(e) => {
+                warnings.push(format!(
+                    "{}: {e}; using the plain colour instead",
+                    referrer.display()
+                ));
+                return None;
+            }
+        };
         self.loaded
-            .entry(path.to_path_buf())
-            .or_insert_with(|| match Texture::load(path) {
-                Ok(t) => Some(Arc::new(t)),
-                Err(e) => {
-                    warnings.push(format!("{e}; using the plain colour instead"));
-                    None
+            .entry(path.clone())
+            .or_insert_with(|| {
+                let name = path.display().to_string();
+                let decoded = access::read_input(&path, Limit::Image)
+                    .map_err(|e| format!("cannot read texture {name}: {e}"))
+                    .and_then(|bytes| Texture::decode(&bytes, &name).map_err(|e| e.to_string()));
+                match decoded {
+                    Ok(t) => Some(Arc::new(t)),
+                    Err(e) => {
+                        warnings.push(format!("{e}; using the plain colour instead"));
+                        None
+                    }
                 }
             })
             .clone()
@@ -368,12 +401,13 @@ pub fn scene_from_asset(path: &Path) -> Result<SceneDesc> {
     if bounds.is_empty() || !bounds.is_finite() {
         return Err(MeshFileError::new(path, "the file has no finite geometry"));
     }
+    // A mesh placed by several nodes is kept as one copy (instances).
+    let mut uses: HashMap<*const Mesh, usize> = HashMap::new();
     for p in &parts {
-        // A mesh placed by several nodes is kept as one copy (instances).
-        let uses = parts
-            .iter()
-            .filter(|q| Arc::ptr_eq(&q.mesh, &p.mesh))
-            .count();
+        *uses.entry(Arc::as_ptr(&p.mesh)).or_default() += 1;
+    }
+    for p in &parts {
+        let uses = uses[&Arc::as_ptr(&p.mesh)];
         desc.meshes.push(MeshObjectDesc {
             name: p.name.clone(),
             mesh: p.mesh.clone(),

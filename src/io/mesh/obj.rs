@@ -32,6 +32,7 @@
 //! plain colour, is used instead.
 
 use super::{LoadedMesh, MeshFileError, MeshOptions, Result, TextureCache, finish, read_file};
+use crate::io::access::{self, Limit};
 use crate::geometry::Mesh;
 use crate::math::{Color, Vec3};
 use crate::shading::{Material, Pattern};
@@ -45,22 +46,31 @@ pub fn load(path: &Path, options: MeshOptions) -> Result<LoadedMesh> {
     let bytes = read_file(path)?;
     let mut warnings = Vec::new();
     let mut textures = TextureCache::default();
-    let base = path.parent().unwrap_or(Path::new(""));
+    // The first library outside the folders references may reach: the load's error.
+    let mut refused: Option<String> = None;
     let mut libraries = |name: &str, warnings: &mut Vec<String>| -> Vec<(String, Material)> {
-        let file = base.join(name);
-        match std::fs::read(&file) {
-            Ok(text) => parse_mtl(&file, &text, &mut textures, warnings),
+        let read = access::resolve_reference(path, Path::new(name)).and_then(|file| {
+            access::read_input(&file, Limit::Text).map(|text| (file, text))
+        });
+        match read {
+            Ok((file, text)) => parse_mtl(&file, &text, &mut textures, warnings),
+            Err(e) if e.contains("outside the folders") => {
+                refused.get_or_insert(format!("material library {e}"));
+                Vec::new()
+            }
             Err(e) => {
                 warnings.push(format!(
-                    "{}: cannot read material library {}: {e}; its materials are replaced by the default",
+                    "{}: cannot read material library `{name}`: {e}; its materials are replaced by the default",
                     path.display(),
-                    file.display()
                 ));
                 Vec::new()
             }
         }
     };
     let (mesh, skipped) = parse_obj(path, &bytes, &mut libraries, &mut warnings)?;
+    if let Some(e) = refused.or(textures.refused) {
+        return Err(MeshFileError::new(path, e));
+    }
     let mesh = finish(path, mesh, skipped, options, &mut warnings)?;
     Ok(LoadedMesh { mesh, warnings })
 }
@@ -366,7 +376,6 @@ pub fn parse_mtl(
     warnings: &mut Vec<String>,
 ) -> Vec<(String, Material)> {
     let text = String::from_utf8_lossy(bytes);
-    let base = path.parent().unwrap_or(Path::new(""));
     let mut out: Vec<(String, MappedMaterial)> = Vec::new();
     let mut cur: Option<(String, MtlEntry)> = None;
     let mut bad = Vec::new();
@@ -403,7 +412,10 @@ pub fn parse_mtl(
             "Ks" => color().map(|c| e.ks = c).is_some(),
             "Tf" => color().map(|c| e.tf = Some(c)).is_some(),
             "Ns" => number().map(|x| e.ns = x.max(0.0)).is_some(),
-            "Ni" => number().filter(|x| *x > 0.0).map(|x| e.ni = x).is_some(),
+            "Ni" => number()
+                .filter(|x| *x > 0.0 && *x <= 1000.0)
+                .map(|x| e.ni = x)
+                .is_some(),
             "d" => number().map(|x| e.d = Some(x.clamp(0.0, 1.0))).is_some(),
             "Tr" => number()
                 .map(|x| e.d = Some(1.0 - x.clamp(0.0, 1.0)))
@@ -411,7 +423,7 @@ pub fn parse_mtl(
             "illum" => number().map(|x| e.illum = x as i32).is_some(),
             "map_Kd" => match texture_name(&rest) {
                 Some(name) => {
-                    e.map_kd = Some(base.join(name.replace('\\', "/")));
+                    e.map_kd = Some(PathBuf::from(name.replace('\\', "/")));
                     true
                 }
                 None => false,
@@ -434,7 +446,7 @@ pub fn parse_mtl(
     out.into_iter()
         .map(|(name, mapped)| {
             let mut m = mapped.material;
-            if let Some(t) = mapped.texture.and_then(|f| textures.file(&f, warnings)) {
+            if let Some(t) = mapped.texture.and_then(|f| textures.file(path, &f, warnings)) {
                 m.pattern = Pattern::texture(t, mapped.tint);
             }
             (name, m)

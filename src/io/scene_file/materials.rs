@@ -40,6 +40,10 @@ pub fn read_named(root: &Table) -> Result<Named> {
     Ok(named)
 }
 
+/// The largest index of refraction read: real ones are below 5, and the Fresnel terms of
+/// indices near 2e19 overflow `f32`.
+pub const MAX_IOR: f32 = 1000.0;
+
 /// Reads a material table (named or inline) and checks its keys.
 pub fn read_material(t: &Table) -> Result<Material> {
     let d = Material::default();
@@ -75,7 +79,12 @@ pub fn read_material(t: &Table) -> Result<Material> {
             unit,
             "must be between 0 and 1",
         )?,
-        ior: t.number_where("ior", Some(d.ior), |x| x > 0.0, "must be > 0")?,
+        ior: t.number_where(
+            "ior",
+            Some(d.ior),
+            |x| x > 0.0 && x <= MAX_IOR,
+            "must be > 0 and at most 1000",
+        )?,
         fresnel: read_fresnel(t)?,
         absorption: Color::ZERO,
         emission: Color::ZERO,

@@ -11,6 +11,7 @@ mod reader;
 pub use error::SceneFileError;
 
 use crate::accel::AccelKind;
+use crate::io::access::{self, Limit};
 use crate::camera::{Camera, CameraDesc, CameraError, CameraOptics};
 use crate::math::Vec3;
 use crate::sampling::adaptive::{self, Adaptive};
@@ -27,8 +28,10 @@ use toml::de::DeTable;
 use toml::de::DeValue;
 
 /// Reads and checks the scene file at `path`.
+/// The file must be a regular file of at most [`Limit::Scene`] bytes; the files it names
+/// must be inside its folder ([`crate::io::access`]).
 pub fn load_scene_file(path: &Path) -> Result<SceneDesc> {
-    let text = std::fs::read_to_string(path)
+    let text = access::read_input_text(path, Limit::Scene)
         .map_err(|e| SceneFileError::unlocated(path, format!("cannot read scene file: {e}")))?;
     parse_scene(&text, path)
 }
@@ -45,6 +48,7 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<SceneDesc> {
     })?;
     let root = Table::root(&src, doc.get_ref(), doc.span());
     let mut desc = SceneDesc::default();
+    let mut loaded = objects::LoadedFiles::default();
     if let Some(v) = root.get("render") {
         desc.render = read_render(&Table::new(&src, v, "[render]")?)?;
     }
@@ -65,7 +69,9 @@ pub fn parse_scene(text: &str, path: &Path) -> Result<SceneDesc> {
     if let Some(v) = root.get("objects") {
         for item in array(&src, v, "objects", "an array of tables ([[objects]])")? {
             let table = Table::new(&src, item, "[[objects]] entry")?;
-            objects::read_object_into(table, &names, &mut desc)?;
+            access::with_scene_dir(path, || {
+                objects::read_object_into(table, &names, &mut desc, &mut loaded)
+            })?;
         }
     }
     if let Some(v) = root.get("animation") {

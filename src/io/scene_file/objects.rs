@@ -15,11 +15,14 @@ use super::error::suggest;
 use super::materials::{Named, read_material};
 use super::reader::{Result, Table, Value, array, fmt_vec, numbers, type_name, vec3};
 use crate::geometry::{Cone, Cuboid, Cylinder, Disk, Plane, Shape, Sphere, Triangle};
+use crate::io::access;
 use crate::io::mesh::{MeshOptions, load_mesh};
 use crate::math::{Keyframe, Motion, Transform, Vec3};
 use crate::scene::{MeshObjectDesc, MovingObjectDesc, ObjectDesc, SceneDesc};
 use crate::shading::Material;
 use glam::{Affine3A, Mat4, Quat};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use toml::de::DeValue;
 
@@ -29,9 +32,14 @@ const SHAPES: [&str; 9] = [
 
 /// Reads one `[[objects]]` entry into `desc`: a shape into `desc.objects`, a mesh or an
 /// instance into `desc.meshes` (loader warnings into `desc.warnings`).
-pub fn read_object_into(t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()> {
+pub fn read_object_into(
+    t: Table,
+    named: &Named,
+    desc: &mut SceneDesc,
+    loaded: &mut LoadedFiles,
+) -> Result<()> {
     match t.string("type")? {
-        Some(("mesh", _)) => read_mesh(t, named, desc),
+        Some(("mesh", _)) => read_mesh(t, named, desc, loaded),
         Some(("instance", _)) => read_instance(t, named, desc),
         _ => {
             let (obj, motion) = read_object(t, named, &mut desc.materials)?;
@@ -47,7 +55,20 @@ pub fn read_object_into(t: Table, named: &Named, desc: &mut SceneDesc) -> Result
     }
 }
 
-fn read_mesh(mut t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()> {
+/// The mesh files a scene has loaded: (file, `smooth`) → the first mesh object made of
+/// it. A file named by several mesh objects is read once and its one copy shared by all
+/// of them, as instances (`shared`), however many there are.
+#[derive(Default)]
+pub struct LoadedFiles {
+    first: HashMap<(PathBuf, Option<bool>), usize>,
+}
+
+fn read_mesh(
+    mut t: Table,
+    named: &Named,
+    desc: &mut SceneDesc,
+    loaded: &mut LoadedFiles,
+) -> Result<()> {
     t.what = "mesh object".into();
     let (file, file_span) = t
         .string("file")?
@@ -70,14 +91,30 @@ fn read_mesh(mut t: Table, named: &Named, desc: &mut SceneDesc) -> Result<()> {
         Some(v) => Some(read_motion(&t, v)?),
     };
     t.finish()?;
-    // Relative to the scene file, as a user reading the scene expects.
-    let base = t.src.path.parent().unwrap_or(std::path::Path::new(""));
-    let loaded = load_mesh(&base.join(file), MeshOptions { smooth })
+    // Relative to the scene file, as a user reading the scene expects; inside its folder.
+    let path = access::resolve_reference(t.src.path, Path::new(file))
         .map_err(|e| t.error(file_span.clone(), format!("cannot load mesh: {e}")))?;
-    desc.warnings.extend(loaded.warnings);
+    let key = (path.canonicalize().unwrap_or_else(|_| path.clone()), smooth);
+    if let Some(&k) = loaded.first.get(&key) {
+        desc.meshes[k].shared = true;
+        let mesh = desc.meshes[k].mesh.clone();
+        desc.meshes.push(MeshObjectDesc {
+            name,
+            mesh,
+            transform,
+            material,
+            shared: true,
+            motion,
+        });
+        return Ok(());
+    }
+    let file_mesh = load_mesh(&path, MeshOptions { smooth })
+        .map_err(|e| t.error(file_span.clone(), format!("cannot load mesh: {e}")))?;
+    desc.warnings.extend(file_mesh.warnings);
+    loaded.first.insert(key, desc.meshes.len());
     desc.meshes.push(MeshObjectDesc {
         name,
-        mesh: Arc::new(loaded.mesh),
+        mesh: Arc::new(file_mesh.mesh),
         transform,
         material,
         shared: false,

@@ -989,8 +989,8 @@ fn trace_chunk<L: Lanes>(
         let cos_i = -nrm.dot(d);
         let k = L::splat(1.0) + eta * eta * (cos_i * cos_i - L::splat(1.0));
         let tir = transparent & k.lt(zero);
-        let through = transparent.and_not(tir);
-        if through.any() && depth < max_depth {
+        let through = transparent.and_not(tir) & worth_tracing(c.weight * mat.transmission);
+        if through.any() && depth < max_depth && next.len() < MAX_BATCH_RAYS {
             let dir = (d.scale(eta) + nrm.scale(eta * cos_i - k.sqrt())).normalize();
             let origin = offset_origin(s.point, -n_geo, spawn_scale);
             let w = (c.weight * mat.transmission).to_array();
@@ -999,8 +999,8 @@ fn trace_chunk<L: Lanes>(
         }
         k_r = L::select(tir, k_r + mat.transmission, k_r);
     }
-    let mirror = hit & k_r.gt(zero);
-    if mirror.any() && depth < max_depth {
+    let mirror = hit & k_r.gt(zero) & worth_tracing(c.weight * k_r);
+    if mirror.any() && depth < max_depth && next.len() < MAX_BATCH_RAYS {
         // `optics::reflect`, about the geometric normal if the shading one sent it inside.
         #[inline(always)]
         fn reflect<L: Lanes>(d: V3<L>, n: V3<L>) -> V3<L> {
@@ -1012,6 +1012,19 @@ fn trace_chunk<L: Lanes>(
         stats.reflected += mirror.bits().count_ones() as u64;
         next.push_lanes(mirror.bits(), &p_out, &dir, &w, &c.pixel, &c.media);
     }
+}
+
+/// Most rays one depth's batch of a tile holds: where surfaces add light
+/// (`reflection + transmission` > 1) the ray tree is not bounded by
+/// [`crate::render::integrator::MIN_RAY_WEIGHT`] alone; the reference bounds it per sample
+/// instead (`MAX_TREE_RAYS`), so images differ only there.
+const MAX_BATCH_RAYS: usize = 1 << 18;
+
+/// Lanes whose child ray, of weight `w` in its pixel, is traced: as the reference prunes
+/// (`integrator::MIN_RAY_WEIGHT`).
+#[inline(always)]
+fn worth_tracing<L: Lanes>(w: L) -> L::Mask {
+    w.ge(L::splat(crate::render::integrator::MIN_RAY_WEIGHT))
 }
 
 /// Renders rows `job.y0..job.y1` into `out` (those rows, row-major).
