@@ -179,7 +179,15 @@ fn deep_ray_trees_finish_under_the_caps() {
     }
     let r = run(
         &d,
-        &["bench", "frames", "pair.toml", "--frames", "2", "--size", "32x24"],
+        &[
+            "bench",
+            "frames",
+            "pair.toml",
+            "--frames",
+            "2",
+            "--size",
+            "32x24",
+        ],
         None,
         secs,
     );
@@ -191,7 +199,12 @@ fn deep_ray_trees_finish_under_the_caps() {
 fn allocation_bombs_are_refused_or_shared() {
     let d = temp_dir("bombs");
     std::fs::write(d.join("dag.glb"), dag_glb(20)).unwrap();
-    let r = run(&d, &["render", "dag.glb", "-o", "dag.png"], None, Duration::from_secs(20));
+    let r = run(
+        &d,
+        &["render", "dag.glb", "-o", "dag.png"],
+        None,
+        Duration::from_secs(20),
+    );
     expect(&r, 2, "places meshes over", "a DAG of nodes");
     assert!(!d.join("dag.png").exists());
 
@@ -200,13 +213,24 @@ fn allocation_bombs_are_refused_or_shared() {
     let mut obj = String::new();
     for j in 0..=n {
         for i in 0..=n {
-            obj.push_str(&format!("v {} {} 0\n", i as f32 / n as f32, j as f32 / n as f32));
+            obj.push_str(&format!(
+                "v {} {} 0\n",
+                i as f32 / n as f32,
+                j as f32 / n as f32
+            ));
         }
     }
     for j in 0..n {
         for i in 0..n {
             let a = j * (n + 1) + i + 1;
-            obj.push_str(&format!("f {a} {} {}\nf {} {} {}\n", a + 1, a + n + 2, a, a + n + 2, a + n + 1));
+            obj.push_str(&format!(
+                "f {a} {} {}\nf {} {} {}\n",
+                a + 1,
+                a + n + 2,
+                a,
+                a + n + 2,
+                a + n + 1
+            ));
         }
     }
     std::fs::write(d.join("grid.obj"), obj).unwrap();
@@ -220,7 +244,12 @@ fn allocation_bombs_are_refused_or_shared() {
         ));
     }
     std::fs::write(d.join("many.toml"), scene).unwrap();
-    let r = run(&d, &["render", "many.toml", "-o", "many.png"], None, Duration::from_secs(30));
+    let r = run(
+        &d,
+        &["render", "many.toml", "-o", "many.png"],
+        None,
+        Duration::from_secs(30),
+    );
     expect(&r, 0, "wrote", "1000 objects of one mesh file");
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -238,9 +267,19 @@ fn files_that_are_not_to_be_read_are_not() {
     )
     .unwrap();
     let r = run(&sub, &["render", "m.obj", "-o", "m.png"], None, t);
-    expect(&r, 2, "`../secret.mtl` is outside", "mtllib outside the folder");
+    expect(
+        &r,
+        2,
+        "`../secret.mtl` is outside",
+        "mtllib outside the folder",
+    );
     // Allowed explicitly, it loads.
-    let r = run(&sub, &["render", "m.obj", "-o", "m.png", "--allow-path", ".."], None, t);
+    let r = run(
+        &sub,
+        &["render", "m.obj", "-o", "m.png", "--allow-path", ".."],
+        None,
+        t,
+    );
     expect(&r, 0, "wrote", "mtllib in an allowed folder");
 
     for (uri, says) in [
@@ -281,7 +320,11 @@ fn outputs_are_checked_before_rendering_and_written_whole() {
     .unwrap();
     let r = run(&d, &["render", "s.toml", "-o", "nosuch/x.png"], None, t);
     expect(&r, 2, "nosuch", "a missing output folder");
-    assert!(!r.stderr.contains("rendered"), "checked before rendering: {}", r.stderr);
+    assert!(
+        !r.stderr.contains("rendered"),
+        "checked before rendering: {}",
+        r.stderr
+    );
     assert_eq!(r.stderr.matches("No such file").count(), 1, "{}", r.stderr);
 
     for args in [
@@ -298,9 +341,24 @@ fn outputs_are_checked_before_rendering_and_written_whole() {
     assert!(d.join(&long).exists());
 
     let r = run(&d, &["validate", "s.toml"], Some("/dev/full"), t);
-    expect(&r, 1, "cannot write to standard output", "validate > /dev/full");
-    let r = run(&d, &["explain", "s.toml", "--pixel", "3,3"], Some("/dev/full"), t);
-    expect(&r, 1, "cannot write to standard output", "explain > /dev/full");
+    expect(
+        &r,
+        1,
+        "cannot write to standard output",
+        "validate > /dev/full",
+    );
+    let r = run(
+        &d,
+        &["explain", "s.toml", "--pixel", "3,3"],
+        Some("/dev/full"),
+        t,
+    );
+    expect(
+        &r,
+        1,
+        "cannot write to standard output",
+        "explain > /dev/full",
+    );
 
     let r = run(&d, &["bench", "--scenes", "nosuch"], None, t);
     expect(&r, 2, "unknown scene `nosuch`", "bench --scenes nosuch");

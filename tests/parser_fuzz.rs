@@ -98,9 +98,11 @@ fn mutate(rng: &mut Rng, data: &mut Vec<u8>, tokens: &[&str], other: &[u8]) {
         }
         1 if len > 0 => {
             let i = rng.below(len);
-            data[i] = *[0u8, 0xff, 0x7f, 0x80, b'\n', b' ', b'-', b'9', b'%', b'"', b'.']
-                .get(rng.below(11))
-                .unwrap_or(&0);
+            data[i] = *[
+                0u8, 0xff, 0x7f, 0x80, b'\n', b' ', b'-', b'9', b'%', b'"', b'.',
+            ]
+            .get(rng.below(11))
+            .unwrap_or(&0);
         }
         2 if len >= 4 => {
             let i = rng.below(len - 3);
@@ -233,7 +235,10 @@ fn run_mtl(bytes: &[u8]) -> Outcome {
     for (_, mat) in &m {
         assert!(mat.ior.is_finite() && mat.ior > 0.0);
     }
-    warnings.first().map(|w| shape(w)).or(Some(format!("{}", m.len())))
+    warnings
+        .first()
+        .map(|w| shape(w))
+        .or(Some(format!("{}", m.len())))
 }
 
 fn run_ply(bytes: &[u8]) -> Outcome {
@@ -248,7 +253,11 @@ fn run_ply(bytes: &[u8]) -> Outcome {
 
 fn run_gltf(bytes: &[u8]) -> Outcome {
     // In a folder of its own: relative buffer URIs find nothing, outside ones are refused.
-    let path = repo().join("tests").join("fuzz_corpus").join("gltf").join("fuzz.gltf");
+    let path = repo()
+        .join("tests")
+        .join("fuzz_corpus")
+        .join("gltf")
+        .join("fuzz.gltf");
     match gltf::parse(&path, bytes, MeshOptions::default()) {
         Err(e) => Some(shape(&e.to_string())),
         Ok(asset) => {
@@ -401,20 +410,22 @@ fn fuzz(target: &Target, execs: u64, budget: Option<Duration>, seed: u64) -> Rep
     let mut done = 0u64;
     let previous = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
-    let mut try_one = |input: &[u8], failures: &mut Vec<String>| -> Option<Outcome> {
+    let try_one = |input: &[u8], failures: &mut Vec<String>| -> Option<Outcome> {
         let t0 = Instant::now();
         let result = catch_unwind(AssertUnwindSafe(|| (target.run)(input)));
         let slow = t0.elapsed() > SLOW;
         if result.is_err() || slow {
-            let hash = input
-                .iter()
-                .fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-                    (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-                });
+            let hash = input.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+                (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+            });
             let _ = std::fs::create_dir_all(&out_dir);
             let file = out_dir.join(format!("{}-{hash:016x}.bin", target.name));
             let _ = std::fs::write(&file, input);
-            let why = if slow { "took over a second" } else { "panicked" };
+            let why = if slow {
+                "took over a second"
+            } else {
+                "panicked"
+            };
             failures.push(format!("{} {why}: {}", target.name, file.display()));
             return None;
         }

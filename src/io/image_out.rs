@@ -184,9 +184,9 @@ fn temporary_prefix(path: &Path) -> (String, u32) {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     // FNV-1a over the whole name: two long names that share a prefix stay apart.
-    let hash = name
-        .bytes()
-        .fold(0x811c_9dc5u32, |h, b| (h ^ b as u32).wrapping_mul(0x0100_0193));
+    let hash = name.bytes().fold(0x811c_9dc5u32, |h, b| {
+        (h ^ b as u32).wrapping_mul(0x0100_0193)
+    });
     // `.` + NAME + `.` + 8 hex digits + `.` + up to 10 digits of pid + `.tmp`.
     let room = NAME_MAX - (1 + 1 + 8 + 1 + 10 + 4);
     let mut cut = name.len().min(room);
@@ -299,7 +299,11 @@ mod tests {
         let missing = d.join("nosuch").join("x.png");
         let e = check_outputs(&[&missing]).unwrap_err().to_string();
         assert!(e.contains("nosuch"), "{e}");
-        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "the probe is removed");
+        assert_eq!(
+            std::fs::read_dir(&d).unwrap().count(),
+            0,
+            "the probe is removed"
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 }

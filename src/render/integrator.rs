@@ -44,7 +44,13 @@ pub const MAX_RADIANCE: f32 = 1e20;
 /// arithmetic on extreme inputs) become 0, the rest are clamped to `[0, MAX_RADIANCE]`.
 #[inline]
 pub fn finite_radiance(c: Color) -> Color {
-    let f = |v: f32| if v.is_nan() { 0.0 } else { v.clamp(0.0, MAX_RADIANCE) };
+    let f = |v: f32| {
+        if v.is_nan() {
+            0.0
+        } else {
+            v.clamp(0.0, MAX_RADIANCE)
+        }
+    };
     Color::new(f(c.x), f(c.y), f(c.z))
 }
 
@@ -276,7 +282,16 @@ impl<'a> Whitted<'a> {
             local: 1.0,
             in_pixel: 1.0,
         };
-        let c = self.trace_ray(RayKind::Primary, path, ray, depth, media, stats, &mut budget, recorder);
+        let c = self.trace_ray(
+            RayKind::Primary,
+            path,
+            ray,
+            depth,
+            media,
+            stats,
+            &mut budget,
+            recorder,
+        );
         finite_radiance(c)
     }
 
@@ -306,7 +321,8 @@ impl<'a> Whitted<'a> {
                 }
                 (None, None) => self.absorb(scene.settings.background, media, f32::INFINITY, rec),
                 (None, Some(hit)) => {
-                    let c = self.shade(ray, &hit, depth, weight.in_pixel, media, stats, budget, rec);
+                    let c =
+                        self.shade(ray, &hit, depth, weight.in_pixel, media, stats, budget, rec);
                     self.absorb(c, media, hit.t, rec)
                 }
             }
@@ -491,9 +507,7 @@ impl<'a> Whitted<'a> {
                 k_t = m.transmission * (1.0 - f);
             }
             match optics::refract(ray.dir, normal, n1 / n2) {
-                Some(dir)
-                    if depth < scene.settings.max_depth && budget.admit(in_pixel * k_t) =>
-                {
+                Some(dir) if depth < scene.settings.max_depth && budget.admit(in_pixel * k_t) => {
                     stats.refracted += 1;
                     let next = Ray {
                         origin: offset_origin(hit.point, -n_geo, scene.spawn_scale()),

@@ -46,7 +46,11 @@ const BRUTE_MAX: usize = 20_000;
 const SCENE_NAMES: [&str; 5] = ["spheres", "default", "mesh-50k", "mesh-1m", "file"];
 
 pub fn run_table(args: TableArgs) -> Result<u8, Failure> {
-    if let Some(bad) = args.scenes.iter().find(|s| !SCENE_NAMES.contains(&s.as_str())) {
+    if let Some(bad) = args
+        .scenes
+        .iter()
+        .find(|s| !SCENE_NAMES.contains(&s.as_str()))
+    {
         return Err(input_error(anyhow::anyhow!(
             "--scenes: unknown scene `{bad}` (known: {})",
             SCENE_NAMES.join(", ")

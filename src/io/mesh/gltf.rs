@@ -28,10 +28,10 @@
 //! dropped and counted in one warning for the whole file.
 
 use super::{AssetPart, MeshFileError, MeshOptions, Result, finish_parts};
-use crate::io::access::{self, Limit};
 use crate::camera::CameraDesc;
 use crate::geometry::Mesh;
 use crate::geometry::Repairs;
+use crate::io::access::{self, Limit};
 use crate::math::{Aabb, Color, Transform, Vec3};
 use crate::shading::{Falloff, Light, Material, Pattern, PointLight, Texture};
 use base64::Engine;
@@ -375,9 +375,9 @@ fn load_buffers<'a>(
             gltf::buffer::Source::Bin => Cow::Borrowed(
                 blob.ok_or_else(|| e("refers to the GLB's BIN chunk, which is absent".into()))?,
             ),
-            gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => Cow::Owned(
-                data_uri(uri).ok_or_else(|| e("its data URI cannot be decoded".into()))?,
-            ),
+            gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                Cow::Owned(data_uri(uri).ok_or_else(|| e("its data URI cannot be decoded".into()))?)
+            }
             gltf::buffer::Source::Uri(uri) => {
                 let file = referenced_file(path, uri).map_err(e)?;
                 Cow::Owned(
@@ -402,9 +402,11 @@ fn load_buffers<'a>(
 /// decoded, inside the folders [`access::resolve_reference`] allows. URIs with a scheme
 /// (`file:`, `http:`) and absolute paths are refused.
 fn referenced_file(path: &Path, uri: &str) -> std::result::Result<std::path::PathBuf, String> {
-    let scheme = uri
-        .split_once(':')
-        .is_some_and(|(s, _)| !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c)));
+    let scheme = uri.split_once(':').is_some_and(|(s, _)| {
+        !s.is_empty()
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
+    });
     if scheme {
         return Err(format!(
             "URI `{}` has a scheme: only relative file names and data URIs are read",
@@ -915,8 +917,11 @@ impl<'b> Loader<'_, 'b> {
             gltf::image::Source::Uri { uri, .. } => match referenced_file(self.path, uri) {
                 Ok(file) => access::read_input(&file, Limit::Image)
                     .map_err(|e| format!("cannot read {}: {e}", file.display())),
+                // A missing image is a warning, as in OBJ; one not to be read, an error.
+                Err(e) if e.starts_with("cannot read") => Err(e),
                 Err(e) => {
-                    self.refused.get_or_insert(format!("image {}: {e}", image.index()));
+                    self.refused
+                        .get_or_insert(format!("image {}: {e}", image.index()));
                     Err(e)
                 }
             },

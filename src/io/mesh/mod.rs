@@ -257,8 +257,7 @@ impl TextureCache {
         let path = match access::resolve_reference(referrer, name) {
             Ok(p) => p,
             Err(e) if e.contains("outside the folders") => {
-                self.refused
-                    .get_or_insert_with(|| format!("texture {e}"));
+                self.refused.get_or_insert_with(|| format!("texture {e}"));
                 return None;
             }
             Err(e) => {

@@ -32,8 +32,8 @@
 //! plain colour, is used instead.
 
 use super::{LoadedMesh, MeshFileError, MeshOptions, Result, TextureCache, finish, read_file};
-use crate::io::access::{self, Limit};
 use crate::geometry::Mesh;
+use crate::io::access::{self, Limit};
 use crate::math::{Color, Vec3};
 use crate::shading::{Material, Pattern};
 use glam::Vec2;
@@ -49,9 +49,8 @@ pub fn load(path: &Path, options: MeshOptions) -> Result<LoadedMesh> {
     // The first library outside the folders references may reach: the load's error.
     let mut refused: Option<String> = None;
     let mut libraries = |name: &str, warnings: &mut Vec<String>| -> Vec<(String, Material)> {
-        let read = access::resolve_reference(path, Path::new(name)).and_then(|file| {
-            access::read_input(&file, Limit::Text).map(|text| (file, text))
-        });
+        let read = access::resolve_reference(path, Path::new(name))
+            .and_then(|file| access::read_input(&file, Limit::Text).map(|text| (file, text)));
         match read {
             Ok((file, text)) => parse_mtl(&file, &text, &mut textures, warnings),
             Err(e) if e.contains("outside the folders") => {
@@ -446,7 +445,10 @@ pub fn parse_mtl(
     out.into_iter()
         .map(|(name, mapped)| {
             let mut m = mapped.material;
-            if let Some(t) = mapped.texture.and_then(|f| textures.file(path, &f, warnings)) {
+            if let Some(t) = mapped
+                .texture
+                .and_then(|f| textures.file(path, &f, warnings))
+            {
                 m.pattern = Pattern::texture(t, mapped.tint);
             }
             (name, m)

@@ -11,8 +11,8 @@ mod reader;
 pub use error::SceneFileError;
 
 use crate::accel::AccelKind;
-use crate::io::access::{self, Limit};
 use crate::camera::{Camera, CameraDesc, CameraError, CameraOptics};
+use crate::io::access::{self, Limit};
 use crate::math::Vec3;
 use crate::sampling::adaptive::{self, Adaptive};
 use crate::sampling::filter::{Filter, FilterKind};

@@ -52,6 +52,8 @@ struct RayBatch {
     weight: Vec<f32>,
     pixel: Vec<u32>,
     media: Vec<u32>,
+    /// Rays this batch may still take: what is left of the tile's [`TILE_RAYS_PER_PIXEL`].
+    limit: usize,
 }
 
 impl RayBatch {
@@ -990,7 +992,7 @@ fn trace_chunk<L: Lanes>(
         let k = L::splat(1.0) + eta * eta * (cos_i * cos_i - L::splat(1.0));
         let tir = transparent & k.lt(zero);
         let through = transparent.and_not(tir) & worth_tracing(c.weight * mat.transmission);
-        if through.any() && depth < max_depth && next.len() < MAX_BATCH_RAYS {
+        if through.any() && depth < max_depth && next.len() < next.limit {
             let dir = (d.scale(eta) + nrm.scale(eta * cos_i - k.sqrt())).normalize();
             let origin = offset_origin(s.point, -n_geo, spawn_scale);
             let w = (c.weight * mat.transmission).to_array();
@@ -1000,7 +1002,7 @@ fn trace_chunk<L: Lanes>(
         k_r = L::select(tir, k_r + mat.transmission, k_r);
     }
     let mirror = hit & k_r.gt(zero) & worth_tracing(c.weight * k_r);
-    if mirror.any() && depth < max_depth && next.len() < MAX_BATCH_RAYS {
+    if mirror.any() && depth < max_depth && next.len() < next.limit {
         // `optics::reflect`, about the geometric normal if the shading one sent it inside.
         #[inline(always)]
         fn reflect<L: Lanes>(d: V3<L>, n: V3<L>) -> V3<L> {
@@ -1014,11 +1016,11 @@ fn trace_chunk<L: Lanes>(
     }
 }
 
-/// Most rays one depth's batch of a tile holds: where surfaces add light
+/// Secondary rays a tile may trace, per pixel, over all depths: where surfaces add light
 /// (`reflection + transmission` > 1) the ray tree is not bounded by
-/// [`crate::render::integrator::MIN_RAY_WEIGHT`] alone; the reference bounds it per sample
-/// instead (`MAX_TREE_RAYS`), so images differ only there.
-const MAX_BATCH_RAYS: usize = 1 << 18;
+/// [`crate::render::integrator::MIN_RAY_WEIGHT`] alone. The reference bounds it per sample
+/// instead (`MAX_TREE_RAYS`), so the two differ only in such scenes.
+const TILE_RAYS_PER_PIXEL: usize = 256;
 
 /// Lanes whose child ray, of weight `w` in its pixel, is traced: as the reference prunes
 /// (`integrator::MIN_RAY_WEIGHT`).
@@ -1040,6 +1042,8 @@ pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Col
         ws.media.clear();
         ws.media.push(MediumStack::default());
         ws.next.clear();
+        let mut rays_left = (x1 - x0) as usize * (job.y1 - job.y0) as usize * TILE_RAYS_PER_PIXEL;
+        ws.next.limit = rays_left;
         // Depth 0: primary rays, made and traced sixteen at a time.
         for y in job.y0..job.y1 {
             let row = (y - job.y0) * job.width;
@@ -1069,8 +1073,10 @@ pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Col
         // Deeper levels: the batch the previous one left, until none is left.
         let mut depth = 1;
         while ws.next.len() > 0 {
+            rays_left = rays_left.saturating_sub(ws.next.len());
             std::mem::swap(&mut ws.current, &mut ws.next);
             ws.next.clear();
+            ws.next.limit = rays_left;
             let chunks = ws.current.len().div_ceil(N);
             for k in 0..chunks {
                 let chunk = ws.current.chunk::<L>(k);
