@@ -179,6 +179,15 @@ fn shape(message: &str) -> String {
         .collect()
 }
 
+/// What the loaders do after parsing: indices are checked first (out of range is an error
+/// there), and only a mesh that passes is repaired.
+fn repair_checked(mut mesh: whitted::geometry::Mesh) {
+    let n = mesh.positions.len();
+    if mesh.triangles.iter().flatten().all(|&i| (i as usize) < n) {
+        let _ = mesh.repair();
+    }
+}
+
 struct Target {
     name: &'static str,
     tokens: &'static [&'static str],
@@ -219,8 +228,8 @@ fn run_obj(bytes: &[u8]) -> Outcome {
     };
     match obj::parse_obj(Path::new("fuzz.obj"), bytes, &mut libraries, &mut warnings) {
         Err(e) => Some(shape(&e.to_string())),
-        Ok((mut mesh, _)) => {
-            let _ = mesh.repair();
+        Ok((mesh, _)) => {
+            repair_checked(mesh);
             None
         }
     }
@@ -244,8 +253,8 @@ fn run_mtl(bytes: &[u8]) -> Outcome {
 fn run_ply(bytes: &[u8]) -> Outcome {
     match ply::parse(Path::new("fuzz.ply"), bytes) {
         Err(e) => Some(shape(&e.to_string())),
-        Ok((mut mesh, _)) => {
-            let _ = mesh.repair();
+        Ok((mesh, _)) => {
+            repair_checked(mesh);
             None
         }
     }
