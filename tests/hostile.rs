@@ -294,8 +294,15 @@ fn files_that_are_not_to_be_read_are_not() {
         assert!(!r.stderr.contains("root:"), "{}", r.stderr);
     }
 
-    let r = run(&d, &["validate", "/dev/zero"], None, t);
-    expect(&r, 2, "not a regular file", "/dev/zero");
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink("/dev/zero", d.join("zero.toml")).unwrap();
+        let r = run(&d, &["validate", "zero.toml"], None, t);
+        expect(&r, 2, "not a regular file", "/dev/zero");
+    }
+    std::fs::write(d.join("model.3ds"), "").unwrap();
+    let r = run(&d, &["render", "model.3ds", "-o", "m.png"], None, t);
+    expect(&r, 2, "the known formats are .toml", "an unknown extension");
     #[cfg(target_os = "linux")]
     {
         let fifo = d.join("pipe.toml");

@@ -19,17 +19,33 @@ pub enum LoadError {
     Model(#[from] MeshFileError),
 }
 
-/// Loads the scene at `path`: a model file by its extension, anything else as a TOML scene.
+/// The formats [`load`] knows, for messages.
+pub const KNOWN_FORMATS: &str = ".toml (scene), .obj, .ply, .gltf, .glb (models)";
+
+/// Loads the scene at `path`: a model file or a TOML scene, by its extension; any other
+/// extension (or none) is an error listing the known formats.
 pub fn load(path: &Path) -> Result<SceneDesc, LoadError> {
     load_with(path, &ModelSetup::default())
 }
 
 /// [`load`], with a model file's scene made as `setup` says.
 pub fn load_with(path: &Path, setup: &ModelSetup) -> Result<SceneDesc, LoadError> {
+    let toml = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
     if is_asset_path(path) {
         Ok(scene_from_model(path, setup)?)
-    } else {
+    } else if toml {
         Ok(load_scene_file(path)?)
+    } else {
+        Err(SceneFileError::unlocated(
+            path,
+            format!(
+                "not a scene or model file by its extension: the known formats are {KNOWN_FORMATS}"
+            ),
+        )
+        .into())
     }
 }
 
@@ -55,6 +71,14 @@ mod tests {
         let e = load(Path::new("/nonexistent/dir/model.ply")).unwrap_err();
         assert!(matches!(e, LoadError::Model(_)), "{e:?}");
         assert!(e.to_string().contains("/nonexistent/dir/model.ply"), "{e}");
+    }
+
+    #[test]
+    fn an_unknown_extension_is_refused_with_the_known_formats() {
+        for name in ["/nonexistent/model.3ds", "/nonexistent/scene"] {
+            let e = load(Path::new(name)).unwrap_err().to_string();
+            assert!(e.contains(name) && e.contains(".toml (scene), .obj"), "{e}");
+        }
     }
 
     #[test]
