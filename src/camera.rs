@@ -346,6 +346,18 @@ impl Camera {
         )
     }
 
+    /// The pinhole frame `Camera::generate` makes rays with: the origin, the forward,
+    /// scaled right and scaled up vectors, and `1/W`, `1/H` (for the SIMD kernels, which
+    /// repeat that arithmetic lane by lane).
+    pub fn pinhole_frame(&self) -> (Vec3, [Vec3; 3], f32, f32) {
+        (
+            self.origin,
+            [self.forward, self.right, self.up],
+            self.inv_width,
+            self.inv_height,
+        )
+    }
+
     pub fn position(&self) -> Vec3 {
         self.origin
     }

@@ -383,6 +383,15 @@ fn assert_recomposes(n: &RayNode, what: &str) {
     }
 }
 
+/// `render` held to the scalar recursion, whose rays explain and the AOVs retrace.
+const REFERENCE: RenderOptions = RenderOptions {
+    threads: None,
+    progress: None,
+    cancel: None,
+    tile: None,
+    reference: true,
+};
+
 #[test]
 fn tree_totals_equal_rendered_pixels_in_every_example_scene() {
     let mut pixels = 0;
@@ -393,7 +402,9 @@ fn tree_totals_equal_rendered_pixels_in_every_example_scene() {
         if !scene.settings.filter.is_pixel_box() || scene.settings.adaptive.is_some() {
             continue;
         }
-        let image = render(&scene, &RenderOptions::default()).image;
+        // The scalar recursion, which explain retraces bit for bit (the wavefront agrees
+        // with it within rounding: tests/fast.rs).
+        let image = render(&scene, &REFERENCE).image;
         let integrator = Whitted::new(&scene);
         for y in 0..24 {
             for x in 0..40 {
@@ -816,7 +827,7 @@ fn first_hit_aovs_have_hand_computed_values() {
 fn counting_aovs_add_up_to_the_render_counters() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default.toml");
     let scene = small(&path, 24, 14, 4);
-    let out = render(&scene, &RenderOptions::default());
+    let out = render(&scene, &REFERENCE);
     let aovs = render_aovs(&scene, &[AovKind::Tests, AovKind::ShadowRays]);
     let sum =
         |img: &Image, c: usize| -> u64 { img.pixels.iter().map(|p| p.to_array()[c] as u64).sum() };

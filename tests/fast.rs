@@ -7,13 +7,26 @@ use std::path::Path;
 use std::sync::Arc;
 use whitted::prelude::*;
 use whitted::render::fast::{CameraFrame, FastRenderer, Frame, LaneKind, View};
-use whitted::render::{RayStats, render};
+use whitted::render::{RayStats, RenderPath, render};
 
 /// Every lane kind; one this CPU lacks runs as the widest narrower kind it has.
 const ALL_LANES: [LaneKind; 3] = [LaneKind::Avx512, LaneKind::Avx2, LaneKind::Portable];
 
-/// Largest difference per channel still counted as float rounding.
+/// Largest difference per channel still counted as float rounding: the wavefront makes
+/// the same rays and hit decisions, but sums each pixel's ray tree as `Σ (Π k)·I_local`
+/// where the recursion nests `I_local + k·I_child`, which rounds differently by a few ulps
+/// of the pixel's radiance (≤ ~1e-6 at depth 10); 1e-3 (a quarter of an 8-bit step) leaves
+/// room for the rare pixel whose shadow or refraction decision those ulps tip.
 const TOLERANCE: f32 = 1e-3;
+
+/// `render` held to the scalar recursion.
+const REFERENCE: RenderOptions = RenderOptions {
+    threads: None,
+    progress: None,
+    cancel: None,
+    tile: None,
+    reference: true,
+};
 
 fn scene_at(desc: &SceneDesc, width: u32, height: u32) -> (SceneDesc, Arc<Scene>) {
     let mut desc = desc.clone();
@@ -53,7 +66,7 @@ fn rays_only(s: RayStats) -> [u64; 4] {
 /// Renders `desc` both ways with `lanes`, asserting the images and ray counts agree.
 fn check(name: &str, desc: &SceneDesc, width: u32, height: u32, lanes: LaneKind) {
     let (desc, scene) = scene_at(desc, width, height);
-    let reference = render(&scene, &RenderOptions::default());
+    let reference = render(&scene, &REFERENCE);
     let fast = FastRenderer::new(scene.clone()).with_lanes(lanes);
     let mut image = Image::new(1, 1);
     let stats = fast
@@ -271,4 +284,119 @@ fn every_lane_kind_gives_the_same_bits() {
             .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits));
         assert!(same, "{lanes:?} differs from the portable lanes");
     }
+}
+
+/// The library's `render` (and so `whitted render`) takes the wavefront for every example
+/// scene the kernels model, at the scene's own sampler, samples (capped at 4 to keep the
+/// test fast) and lens, and gives the reference's image within rounding and its ray
+/// counts; a scene they do not model falls back to the very same recursion.
+#[test]
+fn render_takes_the_wavefront_on_every_example_scene_it_models_and_matches() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("scenes/ exists")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    let mut wavefront = Vec::new();
+    for name in &names {
+        let mut desc = load(name);
+        desc.render.width = 96;
+        desc.render.height = 54;
+        desc.render.samples = desc.render.samples.min(4);
+        let scene = Scene::build(desc).expect("scene builds");
+        let fast = render(&scene, &RenderOptions::default());
+        let reference = render(&scene, &REFERENCE);
+        assert_eq!(reference.path, RenderPath::Reference);
+        match whitted::render::fast::why_not(&scene) {
+            None => {
+                assert_eq!(fast.path, RenderPath::Wavefront, "{name}");
+                wavefront.push(name.as_str());
+                let (bad, worst) = compare(&reference.image, &fast.image);
+                assert!(
+                    bad <= 96 * 54 / 500,
+                    "{name}: {bad} pixels differ by more than {TOLERANCE} (worst {worst})"
+                );
+                assert_eq!(
+                    rays_only(fast.stats),
+                    rays_only(reference.stats),
+                    "{name}: ray counts (primary, shadow, reflected, refracted)"
+                );
+            }
+            Some(why) => {
+                assert_eq!(fast.path, RenderPath::Fallback(why), "{name}");
+                assert_eq!(fast.image, reference.image, "{name}: the same recursion");
+                assert_eq!(fast.stats, reference.stats, "{name}");
+            }
+        }
+    }
+    // The lecture scene at 4 spp and the thin lens at least; the list grows as the
+    // kernels learn more (`render::fast::why_not`).
+    for name in [
+        "lecture.toml",
+        "depth_of_field.toml",
+        "mirrors.toml",
+        "glass.toml",
+    ] {
+        assert!(
+            wavefront.contains(&name),
+            "{name} not on the wavefront: {wavefront:?}"
+        );
+    }
+}
+
+/// The wavefront's image does not depend on the thread count: each strip's pixels and
+/// their samples are made from the pixel's coordinates and the seed alone.
+#[test]
+fn render_on_the_wavefront_is_the_same_bits_on_any_thread_count() {
+    for name in ["lecture.toml", "depth_of_field.toml"] {
+        let mut desc = load(name);
+        desc.render.width = 61;
+        desc.render.height = 37;
+        desc.render.samples = 3;
+        let scene = Scene::build(desc).expect("scene builds");
+        let run = |threads| {
+            render(
+                &scene,
+                &RenderOptions {
+                    threads: Some(threads),
+                    ..Default::default()
+                },
+            )
+        };
+        let one = run(1);
+        assert_eq!(one.path, RenderPath::Wavefront);
+        assert_eq!(one.stats.primary, 61 * 37 * 3);
+        for threads in [2, 3] {
+            let other = run(threads);
+            let same = one
+                .image
+                .pixels
+                .iter()
+                .zip(&other.image.pixels)
+                .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits));
+            assert!(same, "{name}: 1 and {threads} threads differ");
+            assert_eq!(rays_only(one.stats), rays_only(other.stats));
+        }
+    }
+}
+
+/// Cancelled before it starts, the wavefront renders nothing and says so.
+#[test]
+fn a_cancelled_wavefront_render_is_incomplete() {
+    let (_, scene) = scene_at(&load("lecture.toml"), 64, 36);
+    let cancel = std::sync::atomic::AtomicBool::new(true);
+    let out = render(
+        &scene,
+        &RenderOptions {
+            cancel: Some(&cancel),
+            ..Default::default()
+        },
+    );
+    assert_eq!(out.path, RenderPath::Wavefront);
+    assert!(!out.complete);
+    assert_eq!(out.stats.primary, 0);
+    assert!(out.image.pixels.iter().all(|p| *p == Color::ZERO));
 }

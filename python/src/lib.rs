@@ -371,6 +371,7 @@ impl PyScene {
                 progress: Some(report),
                 cancel: Some(cancel),
                 tile: None,
+                reference: false,
             };
             render(&scene, &options)
         })?;

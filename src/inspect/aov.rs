@@ -699,7 +699,12 @@ mod tests {
         ] {
             let scene = scene.clone().with_accel(kind);
             let counts = primitive_tests(&scene);
-            let out = render(&scene, &RenderOptions::default());
+            // The scalar recursion: the one whose tests the heatmap counts.
+            let reference = RenderOptions {
+                reference: true,
+                ..Default::default()
+            };
+            let out = render(&scene, &reference);
             let total: u64 = counts.iter().sum();
             assert_eq!(total, out.stats.traversal.primitive_tests, "{kind}");
         }

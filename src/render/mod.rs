@@ -9,5 +9,5 @@ pub mod renderer;
 mod stats;
 
 pub use integrator::{LightEvent, MediumStack, RayKind, Recorder, Whitted};
-pub use renderer::{Progress, RenderOptions, RenderOutput, render, render_region};
+pub use renderer::{Progress, RenderOptions, RenderOutput, RenderPath, render, render_region};
 pub use stats::RayStats;

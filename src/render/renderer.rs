@@ -40,6 +40,31 @@ pub struct RenderOptions<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Tile edge in pixels; `None`: [`TILE`]. The image does not depend on it.
     pub tile: Option<u32>,
+    /// Always the scalar recursion ([`Whitted`]), never the SIMD wavefront
+    /// ([`super::fast`]): the reference the wavefront is tested against.
+    pub reference: bool,
+}
+
+/// Which renderer made an image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RenderPath {
+    /// The batched SIMD wavefront ([`super::fast::render_scene`]).
+    Wavefront,
+    /// The scalar recursion, asked for (`reference`).
+    Reference,
+    /// The scalar recursion, because the wavefront does not model this feature yet.
+    Fallback(&'static str),
+}
+
+impl RenderPath {
+    /// `wavefront`, `reference`, or `reference (<why>)`.
+    pub fn describe(self) -> String {
+        match self {
+            RenderPath::Wavefront => "wavefront".into(),
+            RenderPath::Reference => "reference".into(),
+            RenderPath::Fallback(why) => format!("reference ({why})"),
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -51,9 +76,13 @@ pub struct RenderOutput {
     pub complete: bool,
     /// With adaptive supersampling: rays traced against a full subdivision.
     pub adaptive: Option<AdaptiveStats>,
+    /// Which renderer made the image.
+    pub path: RenderPath,
 }
 
-/// Renders `scene` with its own settings.
+/// Renders `scene` with its own settings: through the SIMD wavefront where it models the
+/// scene (the same image within float rounding, the same ray counts), else — or with
+/// `options.reference` — through the scalar recursion.
 pub fn render(scene: &Scene, options: &RenderOptions) -> RenderOutput {
     let full = (0, 0, scene.settings.width, scene.settings.height);
     render_region(scene, options, full)
@@ -98,6 +127,26 @@ fn render_in_pool(
     region: (u32, u32, u32, u32),
 ) -> RenderOutput {
     let start = Instant::now();
+    let path = if options.reference {
+        RenderPath::Reference
+    } else {
+        match super::fast::why_not(scene) {
+            Some(why) => RenderPath::Fallback(why),
+            None => RenderPath::Wavefront,
+        }
+    };
+    if path == RenderPath::Wavefront
+        && let Some(out) = super::fast::render_scene(scene, region, options.progress, options.cancel)
+    {
+        return RenderOutput {
+            image: out.image,
+            stats: out.rays,
+            elapsed: start.elapsed(),
+            complete: out.complete,
+            adaptive: None,
+            path,
+        };
+    }
     let s = &scene.settings;
     let (w, h) = (s.width, s.height);
     let (rx0, ry0, rx1, ry1) = region;
@@ -180,6 +229,7 @@ fn render_in_pool(
         elapsed: start.elapsed(),
         complete,
         adaptive,
+        path,
     }
 }
 

@@ -159,6 +159,7 @@ fn run_frames(args: FramesArgs) -> Result<u8, Failure> {
     if args.compare {
         let options = RenderOptions {
             threads,
+            reference: true,
             ..RenderOptions::default()
         };
         let reference = render(&scene, &options);

@@ -120,6 +120,10 @@ pub struct RenderArgs {
     /// Render frames again even when their file exists.
     #[arg(long)]
     pub overwrite: bool,
+    /// Render with the scalar recursion (the reference) instead of the SIMD wavefront,
+    /// which otherwise renders every scene it models (the summary says which ran).
+    #[arg(long)]
+    pub reference: bool,
 }
 
 #[derive(Args, Debug)]

@@ -266,6 +266,7 @@ fn run_render(args: RenderArgs) -> Result<u8, Failure> {
         progress: Some(&progress),
         cancel: Some(&CANCEL),
         tile: None,
+        reference: args.reference,
     };
     if let Some(spec) = tile {
         let done = render_tile(&scene, &args, &args.output, spec, None, &options)?;
@@ -463,6 +464,7 @@ fn run_sequence(
             progress: Some(&progress),
             cancel: Some(&CANCEL),
             tile: None,
+            reference: args.reference,
         };
         eprint!("frame {frame}: ");
         let done = match tile {
@@ -605,11 +607,12 @@ fn summary(scene: &Scene, out: &RenderOutput) -> String {
         format!(", {}", extras.join(", "))
     };
     format!(
-        "rendered {}x{} at {sampling}{extras}, depth {}, accel {} in {:.3} s\n  rays: {} primary, {} shadow, {} reflected, {} refracted ({} total)\n  intersection tests: {} primitive, {} node; {:.2} Mrays/s",
+        "rendered {}x{} at {sampling}{extras}, depth {}, accel {}, {} in {:.3} s\n  rays: {} primary, {} shadow, {} reflected, {} refracted ({} total)\n  intersection tests: {} primitive, {} node; {:.2} Mrays/s",
         set.width,
         set.height,
         set.max_depth,
         set.accel,
+        out.path.describe(),
         secs,
         m(s.primary),
         m(s.shadow),

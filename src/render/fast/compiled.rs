@@ -153,8 +153,8 @@ pub fn unsupported(scene: &Scene) -> Option<&'static str> {
     let s = &scene.settings;
     if !scene.extended_lights.is_empty() {
         Some("spot, directional or area lights")
-    } else if scene.camera.has_lens() || scene.has_motion() {
-        Some("a thin lens or motion")
+    } else if scene.has_motion() {
+        Some("motion")
     } else if !s.filter.is_pixel_box() || s.adaptive.is_some() {
         Some("a reconstruction filter or adaptive sampling")
     } else if s.transparent_shadows {

@@ -17,6 +17,7 @@ use super::lanes::{Lanes, Mask, N, V3, offset_origin};
 use super::{CameraFrame, View};
 use crate::geometry::ShapeHit;
 use crate::math::{Color, Ray, Vec3};
+use crate::sampling::sampler::{self, CameraSample};
 use crate::render::{MediumStack, RayStats};
 use crate::scene::Scene;
 use crate::shading::{Falloff, Light, Material, Pattern, PatternKind};
@@ -29,15 +30,28 @@ pub struct StripJob<'a> {
     pub scene: &'a Scene,
     pub compiled: &'a Compiled,
     pub camera: &'a CameraFrame,
+    /// The strip's columns: `x0..x0 + width` of the image (`out` holds `width` a row).
+    pub x0: u32,
     pub width: u32,
     /// First row of the strip, and one past its last.
     pub y0: u32,
     pub y1: u32,
-    /// Sample offset inside every pixel (0.5, 0.5: the centre, as `render` at 1 spp).
-    pub jitter: (f32, f32),
+    /// Where the primary rays come from.
+    pub primary: Primary,
     pub view: View,
     /// Per primitive, the cone of eye directions that can meet it (`Compiled::eye_cones`).
     pub eye_cones: &'a [Option<Cone>],
+}
+
+/// How a strip's primary rays are made.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Primary {
+    /// One ray a pixel, through this offset in every pixel (the viewer's frames; (0.5,
+    /// 0.5) is the centre, as `render` at 1 spp), from [`StripJob::camera`].
+    Jitter(f32, f32),
+    /// The scene's own samples: `scene.settings.samples` a pixel placed by its sampler
+    /// and seed, through its camera and lens, averaged as `render_pixel` averages them.
+    Scene,
 }
 
 /// The rays of one depth, structure of arrays. `pixel` indexes the strip's output.
@@ -141,6 +155,11 @@ pub struct Workspace {
     next: RayBatch,
     /// Index-of-refraction stacks the batch's rays carry; 0 is air.
     media: Vec<MediumStack>,
+    /// [`Primary::Scene`]: the camera samples of the tile's pixels, `n` a pixel in a row.
+    samples: Vec<CameraSample>,
+    /// [`Primary::Scene`]: one sample's radiance per pixel of the strip, before it is
+    /// added to the pixel's sum.
+    scratch: Vec<Color>,
 }
 
 /// Eight rays of one depth.
@@ -817,16 +836,17 @@ fn trace_chunk<L: Lanes>(
     job: &StripJob,
     c: &Chunk<L>,
     depth: u32,
-    next: &mut RayBatch,
-    media: &mut Vec<MediumStack>,
+    shared_apex: bool,
+    ws: &mut Workspace,
     out: &mut [Color],
     stats: &mut RayStats,
 ) {
+    let (next, media) = (&mut ws.next, &mut ws.media);
     let scene = job.scene;
     let settings = &scene.settings;
     let set = depth == 0;
-    // Primary rays share the eye: cull by its cones.
-    let cones = (depth == 0).then_some(job.eye_cones);
+    // Primary rays from the eye (a pinhole) share it: cull by its cones.
+    let cones = shared_apex.then_some(job.eye_cones);
     let hits = closest(job, c, cones, stats);
     let miss = c.valid.and_not(hits.mask);
     if miss.any() {
@@ -1033,66 +1053,178 @@ fn worth_tracing<L: Lanes>(w: L) -> L::Mask {
 #[inline(always)]
 pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Color]) -> RayStats {
     let mut stats = RayStats::default();
-    let cam = job.camera;
-    let (sx, sy) = job.jitter;
-    let lane_offsets: [f32; N] = std::array::from_fn(|i| i as f32);
-    let mut x0 = 0;
-    while x0 < job.width {
-        let x1 = (x0 + TILE_W).min(job.width);
-        ws.media.clear();
-        ws.media.push(MediumStack::default());
-        ws.next.clear();
-        let mut rays_left = (x1 - x0) as usize * (job.y1 - job.y0) as usize * TILE_RAYS_PER_PIXEL;
-        ws.next.limit = rays_left;
-        // Depth 0: primary rays, made and traced sixteen at a time.
-        for y in job.y0..job.y1 {
-            let row = (y - job.y0) * job.width;
-            // `Camera::ray`: v = 1 − 2(j + sy)/H.
-            let v = L::splat(1.0 - 2.0 * (y as f32 + sy) * cam.inv_height);
-            let mut x = x0;
-            while x < x1 {
-                let n = (x1 - x).min(N as u32);
-                let i = L::splat(x as f32) + L::from_array(lane_offsets);
-                let u =
-                    L::splat(2.0) * (i + L::splat(sx)) * L::splat(cam.inv_width) - L::splat(1.0);
-                let dir = (V3::splat(cam.forward) + V3::splat(cam.right).scale(u))
-                    + V3::splat(cam.up).scale(v);
-                let chunk = Chunk {
-                    o: V3::splat(cam.origin),
-                    d: dir.normalize(),
-                    weight: L::splat(1.0),
-                    pixel: std::array::from_fn(|k| row + x + k as u32),
-                    media: [0; N],
-                    valid: L::Mask::from_bits((1 << n) - 1),
-                };
-                stats.primary += n as u64;
-                trace_chunk(job, &chunk, 0, &mut ws.next, &mut ws.media, out, &mut stats);
-                x += n;
+    let end = job.x0 + job.width;
+    let mut x0 = job.x0;
+    while x0 < end {
+        let x1 = (x0 + TILE_W).min(end);
+        match job.primary {
+            Primary::Jitter(sx, sy) => {
+                let film = Film::Jitter(sx, sy);
+                trace_tile::<L>(job, ws, out, (x0, x1), film, &mut stats);
             }
-        }
-        // Deeper levels: the batch the previous one left, until none is left.
-        let mut depth = 1;
-        while ws.next.len() > 0 {
-            rays_left = rays_left.saturating_sub(ws.next.len());
-            std::mem::swap(&mut ws.current, &mut ws.next);
-            ws.next.clear();
-            ws.next.limit = rays_left;
-            let chunks = ws.current.len().div_ceil(N);
-            for k in 0..chunks {
-                let chunk = ws.current.chunk::<L>(k);
-                trace_chunk(
-                    job,
-                    &chunk,
-                    depth,
-                    &mut ws.next,
-                    &mut ws.media,
-                    out,
-                    &mut stats,
-                );
-            }
-            depth += 1;
+            Primary::Scene => scene_samples::<L>(job, ws, out, (x0, x1), &mut stats),
         }
         x0 = x1;
     }
     stats
+}
+
+/// Where one pass over a tile puts its primary rays.
+#[derive(Clone, Copy)]
+enum Film {
+    /// The same offset in every pixel, through [`StripJob::camera`].
+    Jitter(f32, f32),
+    /// Sample `k` of each pixel from `Workspace::samples` (`n` a pixel); through the
+    /// scene's camera lane by lane when it has a lens.
+    Sample { k: usize, n: usize, lens: bool },
+}
+
+/// The tile `[x0, x1)` of the strip at the scene's samples per pixel: one wavefront per
+/// sample index, each pixel the mean of its samples in the order the reference sums them.
+#[inline(always)]
+fn scene_samples<L: Lanes>(
+    job: &StripJob,
+    ws: &mut Workspace,
+    out: &mut [Color],
+    (x0, x1): (u32, u32),
+    stats: &mut RayStats,
+) {
+    let scene = job.scene;
+    let s = &scene.settings;
+    let n = s.samples.max(1);
+    let dims = scene.sample_dims();
+    ws.samples.clear();
+    for y in job.y0..job.y1 {
+        for x in x0..x1 {
+            sampler::for_each_camera_sample(s.sampler, n, (x, y), s.seed, dims, |cs| {
+                ws.samples.push(cs)
+            });
+        }
+    }
+    let mut scratch = std::mem::take(&mut ws.scratch);
+    scratch.resize(out.len(), Color::ZERO);
+    let lens = scene.camera.has_lens();
+    for k in 0..n as usize {
+        let film = Film::Sample {
+            k,
+            n: n as usize,
+            lens,
+        };
+        trace_tile::<L>(job, ws, &mut scratch, (x0, x1), film, stats);
+        for y in job.y0..job.y1 {
+            let row = ((y - job.y0) * job.width) as usize;
+            let (a, b) = (row + (x0 - job.x0) as usize, row + (x1 - job.x0) as usize);
+            if k == 0 {
+                out[a..b].copy_from_slice(&scratch[a..b]);
+            } else {
+                for (p, c) in out[a..b].iter_mut().zip(&scratch[a..b]) {
+                    *p += *c;
+                }
+            }
+        }
+    }
+    // `render_pixel`: the sum (from zero, which adds nothing) over the count.
+    for y in job.y0..job.y1 {
+        let row = ((y - job.y0) * job.width) as usize;
+        for p in &mut out[row + (x0 - job.x0) as usize..row + (x1 - job.x0) as usize] {
+            *p /= n as f32;
+        }
+    }
+    ws.scratch = scratch;
+}
+
+/// One wavefront over the tile `[x0, x1)` of the strip: its primary rays made and traced
+/// sixteen at a time, then each depth's batch until none is left.
+#[inline(always)]
+fn trace_tile<L: Lanes>(
+    job: &StripJob,
+    ws: &mut Workspace,
+    out: &mut [Color],
+    (x0, x1): (u32, u32),
+    film: Film,
+    stats: &mut RayStats,
+) {
+    let cam = job.camera;
+    let lane_offsets: [f32; N] = std::array::from_fn(|i| i as f32);
+    ws.media.clear();
+    ws.media.push(MediumStack::default());
+    ws.next.clear();
+    let tile_w = (x1 - x0) as usize;
+    let mut rays_left = tile_w * (job.y1 - job.y0) as usize * TILE_RAYS_PER_PIXEL;
+    ws.next.limit = rays_left;
+    // Depth 0: primary rays, made and traced sixteen at a time.
+    for y in job.y0..job.y1 {
+        let row = (y - job.y0) * job.width;
+        let mut x = x0;
+        while x < x1 {
+            let n = (x1 - x).min(N as u32);
+            let i = L::splat(x as f32) + L::from_array(lane_offsets);
+            let (o, d) = match film {
+                Film::Jitter(sx, sy) => {
+                    // `Camera::ray`: u = 2(i + sx)/W − 1, v = 1 − 2(j + sy)/H.
+                    let v = L::splat(1.0 - 2.0 * (y as f32 + sy) * cam.inv_height);
+                    let u = L::splat(2.0) * (i + L::splat(sx)) * L::splat(cam.inv_width)
+                        - L::splat(1.0);
+                    let dir = (V3::splat(cam.forward) + V3::splat(cam.right).scale(u))
+                        + V3::splat(cam.up).scale(v);
+                    (V3::splat(cam.origin), dir.normalize())
+                }
+                Film::Sample { k, n: spp, lens } => {
+                    let first = (y - job.y0) as usize * tile_w + (x - x0) as usize;
+                    let sample = |lane: usize| {
+                        let lane = lane.min(n as usize - 1);
+                        ws.samples[(first + lane) * spp + k]
+                    };
+                    if lens {
+                        // The thin lens: `Camera::generate` itself, lane by lane.
+                        let rays: [Ray; N] = std::array::from_fn(|lane| {
+                            let px = x + lane.min(n as usize - 1) as u32;
+                            job.scene.camera.generate(px, y, &sample(lane), false)
+                        });
+                        (
+                            v3_lanes(&rays.map(|r| r.origin)),
+                            v3_lanes(&rays.map(|r| r.dir)),
+                        )
+                    } else {
+                        // `Camera::generate`'s pinhole arithmetic with each lane's offset.
+                        let sx = L::from_array(std::array::from_fn(|l| sample(l).film.0));
+                        let sy = L::from_array(std::array::from_fn(|l| sample(l).film.1));
+                        let yy = L::splat(y as f32);
+                        let u = L::splat(2.0) * (i + sx) * L::splat(cam.inv_width) - L::splat(1.0);
+                        let v =
+                            L::splat(1.0) - L::splat(2.0) * (yy + sy) * L::splat(cam.inv_height);
+                        let dir = (V3::splat(cam.forward) + V3::splat(cam.right).scale(u))
+                            + V3::splat(cam.up).scale(v);
+                        (V3::splat(cam.origin), dir.normalize())
+                    }
+                }
+            };
+            let chunk = Chunk {
+                o,
+                d,
+                weight: L::splat(1.0),
+                pixel: std::array::from_fn(|k| row + (x - job.x0) + k as u32),
+                media: [0; N],
+                valid: L::Mask::from_bits((1 << n) - 1),
+            };
+            stats.primary += n as u64;
+            let shared_apex = !matches!(film, Film::Sample { lens: true, .. });
+            trace_chunk(job, &chunk, 0, shared_apex, ws, out, stats);
+            x += n;
+        }
+    }
+    // Deeper levels: the batch the previous one left, until none is left.
+    let mut depth = 1;
+    while ws.next.len() > 0 {
+        rays_left = rays_left.saturating_sub(ws.next.len());
+        std::mem::swap(&mut ws.current, &mut ws.next);
+        ws.next.clear();
+        ws.next.limit = rays_left;
+        let chunks = ws.current.len().div_ceil(N);
+        for k in 0..chunks {
+            let chunk = ws.current.chunk::<L>(k);
+            trace_chunk(job, &chunk, depth, false, ws, out, stats);
+        }
+        depth += 1;
+    }
 }

@@ -33,7 +33,7 @@ use crate::render::RayStats;
 use crate::sampling::Image;
 use crate::scene::Scene;
 use compiled::Compiled;
-use kernels::{StripJob, Workspace};
+use kernels::{Primary, StripJob, Workspace};
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -157,6 +157,20 @@ impl CameraFrame {
         })
     }
 
+    /// The frame of a built camera (its pinhole part: a lens is the kernels' business).
+    pub fn of(camera: &crate::camera::Camera) -> Self {
+        let (origin, [forward, right, up], inv_width, inv_height) = camera.pinhole_frame();
+        CameraFrame {
+            origin,
+            forward,
+            right,
+            up,
+            inv_width,
+            inv_height,
+            view_distance: camera.focus_distance(),
+        }
+    }
+
     /// `Camera::ray`, for checking.
     pub fn ray(&self, i: u32, j: u32, sx: f32, sy: f32) -> Ray {
         let u = 2.0 * (i as f32 + sx) * self.inv_width - 1.0;
@@ -262,7 +276,7 @@ impl FastRenderer {
         let start = Instant::now();
         let (w, h) = (frame.width, frame.height);
         let camera = CameraFrame::new(&frame.camera, w, h)?;
-        if self.compiled.unsupported.is_some() {
+        if self.compiled.unsupported.is_some() || self.scene.camera.has_lens() {
             return self.render_scalar(frame, image, start);
         }
         if image.width != w || image.height != h {
@@ -276,10 +290,11 @@ impl FastRenderer {
             scene: &self.scene,
             compiled: &self.compiled,
             camera: &camera,
+            x0: 0,
             width: w,
             y0,
             y1: (y0 + STRIP_ROWS).min(h),
-            jitter: frame.jitter,
+            primary: Primary::Jitter(frame.jitter.0, frame.jitter.1),
             view: frame.view,
         };
         let lanes = self.lanes;
@@ -347,6 +362,88 @@ impl FastRenderer {
     fn scene_optics(&self) -> crate::camera::CameraOptics {
         self.scene.camera.optics()
     }
+}
+
+/// What [`render_scene`] did.
+pub struct SceneRender {
+    pub image: Image,
+    pub rays: RayStats,
+    /// False when cancelled before every strip was rendered.
+    pub complete: bool,
+}
+
+/// Renders the pixels `[x0, x1) × [y0, y1)` of `scene` (within the image) with its own
+/// settings (size, samples per pixel, sampler, lens) through the kernels, on the current
+/// rayon pool, with the best lanes this CPU has, into an image of the region's size; `None`
+/// when the kernels do not model the scene (`why_not` says why). A pixel's value does not
+/// depend on the region around it. `progress` hears `(strips done, strips)`; once `cancel`
+/// is set, strips not yet begun are left black.
+pub fn render_scene(
+    scene: &Scene,
+    (x0, y0, x1, y1): (u32, u32, u32, u32),
+    progress: Option<crate::render::Progress>,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Option<SceneRender> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    if why_not(scene).is_some() {
+        return None;
+    }
+    let compiled = Compiled::new(scene);
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    debug_assert!(x0 <= x1 && x1 <= w && y0 <= y1 && y1 <= h, "region inside the image");
+    let camera = CameraFrame::of(&scene.camera);
+    let mut eye_cones = [None; compiled::BRUTE_FORCE_MAX];
+    compiled.eye_cones(camera.origin, &mut eye_cones);
+    let (rw, rh) = (x1 - x0, y1 - y0);
+    let mut image = Image::new(rw, rh);
+    let lanes = LaneKind::best();
+    let strips = rh.div_ceil(STRIP_ROWS) as usize;
+    let done = AtomicUsize::new(0);
+    let stopped = AtomicBool::new(false);
+    let rays = image
+        .pixels
+        .par_chunks_mut(((rw * STRIP_ROWS) as usize).max(1))
+        .enumerate()
+        .map(|(k, rows)| {
+            if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                stopped.store(true, Ordering::Relaxed);
+                return RayStats::default();
+            }
+            let sy0 = y0 + k as u32 * STRIP_ROWS;
+            let job = StripJob {
+                eye_cones: &eye_cones,
+                scene,
+                compiled: &compiled,
+                camera: &camera,
+                x0,
+                width: rw,
+                y0: sy0,
+                y1: (sy0 + STRIP_ROWS).min(y1),
+                primary: Primary::Scene,
+                view: View::Shaded,
+            };
+            let rays = WORKSPACE.with_borrow_mut(|ws| render_strip(lanes, &job, ws, rows));
+            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if let Some(p) = progress {
+                p(n, strips);
+            }
+            rays
+        })
+        .reduce(RayStats::default, |mut a, b| {
+            a += b;
+            a
+        });
+    Some(SceneRender {
+        image,
+        rays,
+        complete: !stopped.load(Ordering::Relaxed),
+    })
+}
+
+/// Why [`render_scene`] cannot render `scene` (a feature the kernels do not model yet),
+/// or `None` when it can.
+pub fn why_not(scene: &Scene) -> Option<&'static str> {
+    compiled::unsupported(scene)
 }
 
 fn render_strip(
