@@ -17,8 +17,8 @@ use super::lanes::{Lanes, Mask, N, V3, offset_origin};
 use super::{CameraFrame, View};
 use crate::geometry::ShapeHit;
 use crate::math::{Color, Ray, Vec3};
-use crate::sampling::sampler::{self, CameraSample};
 use crate::render::{MediumStack, RayStats};
+use crate::sampling::sampler::{self, CameraSample};
 use crate::scene::Scene;
 use crate::shading::{Falloff, Light, Material, Pattern, PatternKind};
 
