@@ -370,8 +370,7 @@ impl PyScene {
                 threads,
                 progress: Some(report),
                 cancel: Some(cancel),
-                tile: None,
-                reference: false,
+                ..Default::default()
             };
             render(&scene, &options)
         })?;
