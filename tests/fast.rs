@@ -400,3 +400,23 @@ fn a_cancelled_wavefront_render_is_incomplete() {
     assert_eq!(out.stats.primary, 0);
     assert!(out.image.pixels.iter().all(|p| *p == Color::ZERO));
 }
+
+/// The wavefront reports progress in pixels, after each strip of 8 rows: 40 × 20 is
+/// strips of 320, 320 and 160 pixels, the last call at all 800.
+#[test]
+fn wavefront_progress_counts_pixels_by_strips() {
+    let (_, scene) = scene_at(&load("lecture.toml"), 40, 20);
+    let seen = std::sync::Mutex::new(Vec::new());
+    let progress = |done: usize, total: usize| seen.lock().unwrap().push((done, total));
+    let out = render(
+        &scene,
+        &RenderOptions {
+            threads: Some(1),
+            progress: Some(&progress),
+            ..Default::default()
+        },
+    );
+    assert_eq!(out.path, RenderPath::Wavefront);
+    let seen = seen.into_inner().unwrap();
+    assert_eq!(seen, vec![(320, 800), (640, 800), (800, 800)]);
+}

@@ -262,7 +262,8 @@ fn same_image_for_any_thread_count() {
 }
 
 /// Progress is counted in pixels: every call's count grows by whole tiles' pixels (16 × 16,
-/// the edge ones clipped), and the last one is the image's 40 × 20 pixels.
+/// the edge ones clipped), and the last one is the image's 40 × 20 pixels (the scalar
+/// recursion's tiles; the wavefront reports whole strips of 8 rows, tests/fast.rs).
 #[test]
 fn progress_counts_pixels() {
     let mut desc = one_pixel(1);
@@ -276,6 +277,7 @@ fn progress_counts_pixels() {
         &RenderOptions {
             threads: Some(1),
             progress: Some(&progress),
+            reference: true,
             ..Default::default()
         },
     );

@@ -376,8 +376,8 @@ pub struct SceneRender {
 /// settings (size, samples per pixel, sampler, lens) through the kernels, on the current
 /// rayon pool, with the best lanes this CPU has, into an image of the region's size; `None`
 /// when the kernels do not model the scene (`why_not` says why). A pixel's value does not
-/// depend on the region around it. `progress` hears `(strips done, strips)`; once `cancel`
-/// is set, strips not yet begun are left black.
+/// depend on the region around it. `progress` hears `(pixels done, pixels)` after each
+/// strip; once `cancel` is set, strips not yet begun are left black.
 pub fn render_scene(
     scene: &Scene,
     (x0, y0, x1, y1): (u32, u32, u32, u32),
@@ -397,7 +397,7 @@ pub fn render_scene(
     let (rw, rh) = (x1 - x0, y1 - y0);
     let mut image = Image::new(rw, rh);
     let lanes = LaneKind::best();
-    let strips = rh.div_ceil(STRIP_ROWS) as usize;
+    let pixels = (rw * rh) as usize;
     let done = AtomicUsize::new(0);
     let stopped = AtomicBool::new(false);
     let rays = image
@@ -423,9 +423,9 @@ pub fn render_scene(
                 view: View::Shaded,
             };
             let rays = WORKSPACE.with_borrow_mut(|ws| render_strip(lanes, &job, ws, rows));
-            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            let n = done.fetch_add(rows.len(), Ordering::Relaxed) + rows.len();
             if let Some(p) = progress {
-                p(n, strips);
+                p(n, pixels);
             }
             rays
         })
