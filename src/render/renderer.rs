@@ -136,7 +136,8 @@ fn render_in_pool(
         }
     };
     if path == RenderPath::Wavefront
-        && let Some(out) = super::fast::render_scene(scene, region, options.progress, options.cancel)
+        && let Some(out) =
+            super::fast::render_scene(scene, region, options.progress, options.cancel)
     {
         return RenderOutput {
             image: out.image,

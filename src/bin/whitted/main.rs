@@ -175,7 +175,11 @@ fn run_validate(path: &Path) -> Result<u8, Failure> {
     let desc = load(Some(path))?;
     let scene =
         Scene::build(desc).map_err(|e| input_error(anyhow::anyhow!("{}: {e}", path.display())))?;
-    print_out(&format!("{}: ok ({})\n", path.display(), validate_summary(&scene)))?;
+    print_out(&format!(
+        "{}: ok ({})\n",
+        path.display(),
+        validate_summary(&scene)
+    ))?;
     Ok(0)
 }
 

@@ -375,12 +375,14 @@ pub struct SceneRender {
 /// Renders the pixels `[x0, x1) × [y0, y1)` of `scene` (within the image) with its own
 /// settings (size, samples per pixel, sampler, lens) through the kernels, on the current
 /// rayon pool, with the best lanes this CPU has, into an image of the region's size; `None`
-/// when the kernels do not model the scene (`why_not` says why). A pixel's value does not
-/// depend on the region around it. `progress` hears `(pixels done, pixels)` after each
-/// strip; once `cancel` is set, strips not yet begun are left black.
+/// when the kernels do not model the scene (`why_not` says why). Each pixel is bit for bit
+/// what the whole image gives it: the region is grown to whole strips and tiles of the
+/// image's grid (whose rays are traced together, culled and budgeted together) and cut
+/// back. `progress` hears `(pixels done, pixels)` after each strip; once `cancel` is set,
+/// strips not yet begun are left black.
 pub fn render_scene(
     scene: &Scene,
-    (x0, y0, x1, y1): (u32, u32, u32, u32),
+    region: (u32, u32, u32, u32),
     progress: Option<crate::render::Progress>,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Option<SceneRender> {
@@ -390,7 +392,15 @@ pub fn render_scene(
     }
     let compiled = Compiled::new(scene);
     let (w, h) = (scene.settings.width, scene.settings.height);
-    debug_assert!(x0 <= x1 && x1 <= w && y0 <= y1 && y1 <= h, "region inside the image");
+    let (rx0, ry0, rx1, ry1) = region;
+    debug_assert!(
+        rx0 <= rx1 && rx1 <= w && ry0 <= ry1 && ry1 <= h,
+        "region inside the image"
+    );
+    let grid = |v: u32, step: u32| v - v % step;
+    let (x0, y0) = (grid(rx0, kernels::TILE_W), grid(ry0, STRIP_ROWS));
+    let x1 = rx1.next_multiple_of(kernels::TILE_W).min(w);
+    let y1 = ry1.next_multiple_of(STRIP_ROWS).min(h);
     let camera = CameraFrame::of(&scene.camera);
     let mut eye_cones = [None; compiled::BRUTE_FORCE_MAX];
     compiled.eye_cones(camera.origin, &mut eye_cones);
@@ -433,11 +443,25 @@ pub fn render_scene(
             a += b;
             a
         });
+    if (x0, y0, x1, y1) != region {
+        image = crop(&image, (rx0 - x0, ry0 - y0), (rx1 - rx0, ry1 - ry0));
+    }
     Some(SceneRender {
         image,
         rays,
         complete: !stopped.load(Ordering::Relaxed),
     })
+}
+
+/// The `(w, h)` pixels of `image` from corner `(x, y)`.
+fn crop(image: &Image, (x, y): (u32, u32), (w, h): (u32, u32)) -> Image {
+    let mut out = Image::new(w, h);
+    for row in 0..h {
+        let from = ((y + row) * image.width + x) as usize;
+        let to = (row * w) as usize;
+        out.pixels[to..to + w as usize].copy_from_slice(&image.pixels[from..from + w as usize]);
+    }
+    out
 }
 
 /// Why [`render_scene`] cannot render `scene` (a feature the kernels do not model yet),
