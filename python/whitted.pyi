@@ -195,9 +195,11 @@ class Scene:
         max_depth: Optional[int] = None,
         threads: Optional[int] = None,
         progress: Optional[Callable[[int, int], Any]] = None,
+        reference: bool = False,
     ) -> Image:
-        """Renders the scene (the CLI's pixels, bit for bit), the GIL released; Ctrl-C
-        raises KeyboardInterrupt; ``progress(pixels_done, pixels_total)`` is called while it runs."""
+        """Renders the scene (the CLI's pixels, bit for bit: the SIMD wavefront, or with
+        ``reference=True`` the scalar recursion that explain and aov trace), the GIL released;
+        Ctrl-C raises KeyboardInterrupt; ``progress(pixels_done, pixels_total)`` is called while it runs."""
     def explain(
         self,
         x: int,

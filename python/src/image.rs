@@ -66,7 +66,7 @@ pub fn stats_dict<'py>(
 
 pub fn write_error(e: WriteError) -> PyErr {
     match e {
-        WriteError::UnknownFormat(_) | WriteError::Encode { .. } => {
+        WriteError::UnknownFormat(_) | WriteError::Encode { .. } | WriteError::SameFile { .. } => {
             PyValueError::new_err(e.to_string())
         }
         WriteError::Io { .. } => PyOSError::new_err(e.to_string()),

@@ -337,13 +337,15 @@ impl PyScene {
 
     /// Renders the scene and returns an ``Image``; the keywords override the scene's
     /// settings for this render as the CLI's flags do (``samples`` also turns adaptive
-    /// sampling off). The pixels are those ``whitted render`` writes, bit for bit.
+    /// sampling off). The pixels are those ``whitted render`` writes, bit for bit: the SIMD
+    /// wavefront's, or with ``reference=True`` the scalar recursion's (``--reference``), the
+    /// path ``explain`` and ``aov`` trace; the two agree within float rounding.
     ///
     /// The GIL is released while rendering. Ctrl-C (``KeyboardInterrupt``) stops the
     /// render within a tile and is raised. ``progress``, if given, is called from this
     /// thread as ``progress(pixels_done, pixels_total)`` (after each tile) while the render goes on; an
     /// exception it raises stops the render and is raised.
-    #[pyo3(signature = (*, width = None, height = None, samples = None, max_depth = None, threads = None, progress = None))]
+    #[pyo3(signature = (*, width = None, height = None, samples = None, max_depth = None, threads = None, progress = None, reference = false))]
     #[allow(clippy::too_many_arguments)]
     fn render(
         slf: &Bound<'_, Self>,
@@ -353,6 +355,7 @@ impl PyScene {
         max_depth: Option<i64>,
         threads: Option<i64>,
         progress: Option<Bound<'_, PyAny>>,
+        reference: bool,
     ) -> PyResult<PyImage> {
         let py = slf.py();
         let ov = Overrides::new(width, height, samples, max_depth)?;
@@ -370,6 +373,7 @@ impl PyScene {
                 threads,
                 progress: Some(report),
                 cancel: Some(cancel),
+                reference,
                 ..Default::default()
             };
             render(&scene, &options)

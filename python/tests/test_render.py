@@ -66,7 +66,11 @@ def test_summary_counts_match_the_cli(cli, tmp_path):
 def test_explain_totals_are_the_pixels():
     scene = whitted.Scene.load(LECTURE)
     w, h = 48, 27
-    a = scene.render(width=w, height=h, samples=1).array
+    a = scene.render(width=w, height=h, samples=1, reference=True).array
+    # The wavefront sums the same light in another order (weights multiplied down the
+    # tree, against nested I + k·I): equal within float rounding, 1e-4 here.
+    fast = scene.render(width=w, height=h, samples=1).array
+    assert np.abs(fast - a).max() < 1e-4
     kinds = set()
     for y in range(h):
         for x in range(w):
@@ -110,7 +114,9 @@ def test_explain_schema_and_recomposition():
 def test_aovs_add_up_to_the_render():
     scene = whitted.Scene.load(LECTURE)
     w, h = 64, 36
-    image = scene.render(width=w, height=h)
+    # The AOVs trace the scalar recursion: its counts, not the wavefront's (which culls
+    # and tests in packets).
+    image = scene.render(width=w, height=h, reference=True)
     tests = scene.aov("tests", width=w, height=h)
     assert tests.shape == (h, w, 3) and tests.dtype == np.float32
     assert int(tests[..., 0].astype(np.int64).sum()) == image.stats["primitive_tests"]
