@@ -38,6 +38,7 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod shading;
+pub mod simd;
 
 /// The types most programs need.
 pub mod prelude {

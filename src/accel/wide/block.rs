@@ -11,10 +11,10 @@
 //! in scalar code, so each lane's `t`, `u` and `v` are bit for bit the scalar ones, on
 //! AVX2 and portable lanes alike: renders do not depend on the accelerator.
 
-use super::lanes::Lanes;
 use super::pages::Pages;
 use super::traverse::RayLanes;
 use crate::math::Vec3;
+use crate::simd::{Isa, Lanes, Mask};
 
 /// A triangle as the block kernel tests it: a corner and the two edges from it, computed
 /// as the scalar test computes them (`e1 = v1 − v0`, `e2 = v2 − v0`).
@@ -167,8 +167,8 @@ pub(super) struct Block<'a> {
 impl Block<'_> {
     /// Row `k` (0-2: `v0`, 3-5: `e1`, 6-8: `e2`), zero past the block's triangles.
     #[inline(always)]
-    fn row<L: Lanes>(&self, l: L, k: usize) -> L::F {
-        l.load_prefix(&self.words[k * self.n..], self.n)
+    fn row<L: Lanes>(&self, k: usize) -> L {
+        L::load_prefix(&self.words[k * self.n..], self.n)
     }
 
     /// The id of the triangle in lane `lane`.
@@ -210,66 +210,60 @@ impl BlockHits {
 /// `x·y − z·w`, never fused. (Kernel helpers are functions, not closures: LLVM may
 /// leave a closure out of line, compiled without AVX2, with a call for every intrinsic.)
 #[inline(always)]
-fn det2<L: Lanes>(l: L, x: L::F, y: L::F, z: L::F, w: L::F) -> L::F {
-    l.sub(l.mul(x, y), l.mul(z, w))
+fn det2<L: Lanes>(x: L, y: L, z: L, w: L) -> L {
+    x * y - z * w
 }
 
 /// `(a·b + c·d) + e·f`, never fused: glam's `dot`.
 #[inline(always)]
-fn dot<L: Lanes>(l: L, a: [L::F; 3], b: [L::F; 3]) -> L::F {
-    l.add(
-        l.add(l.mul(a[0], b[0]), l.mul(a[1], b[1])),
-        l.mul(a[2], b[2]),
-    )
+fn dot<L: Lanes>(a: [L; 3], b: [L; 3]) -> L {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// The ray against the block's triangles: lane `i` is hit when the scalar test
 /// would hit triangle `i` with `r.t_min < t < t_max`, and then `t`, `u`, `v` are the
 /// scalar test's values (see the module docs).
 #[inline(always)]
-pub(super) fn block_hits<L: Lanes>(l: L, b: Block<'_>, r: &RayLanes<L>, t_max: f32) -> BlockHits {
+pub(super) fn block_hits<L: Isa>(_: L, b: Block<'_>, r: &RayLanes<L>, t_max: f32) -> BlockHits {
     let [dx, dy, dz] = r.d;
-    let e1 = [b.row(l, 3), b.row(l, 4), b.row(l, 5)];
-    let e2 = [b.row(l, 6), b.row(l, 7), b.row(l, 8)];
+    let e1 = [b.row(3), b.row(4), b.row(5)];
+    let e2 = [b.row(6), b.row(7), b.row(8)];
     // p = d × e2 (glam's `cross`: `self.y·rhs.z − rhs.y·self.z`, …)
     let p = [
-        det2(l, dy, e2[2], e2[1], dz),
-        det2(l, dz, e2[0], e2[2], dx),
-        det2(l, dx, e2[1], e2[0], dy),
+        det2(dy, e2[2], e2[1], dz),
+        det2(dz, e2[0], e2[2], dx),
+        det2(dx, e2[1], e2[0], dy),
     ];
-    let det = dot(l, e1, p);
-    let inv = l.div(l.splat(1.0), det);
-    let s = [
-        l.sub(r.o[0], b.row(l, 0)),
-        l.sub(r.o[1], b.row(l, 1)),
-        l.sub(r.o[2], b.row(l, 2)),
-    ];
-    let u = l.mul(dot(l, s, p), inv);
-    let (zero, one) = (l.splat(0.0), l.splat(1.0));
-    // `det != 0` and `0 <= u <= 1` (false for NaN, as `RangeInclusive::contains`).
-    let mut mask = l.ne(det, zero) & l.le(zero, u) & l.le(u, one);
+    let det = dot(e1, p);
+    let inv = L::F8::splat(1.0) / det;
+    let s = [r.o[0] - b.row(0), r.o[1] - b.row(1), r.o[2] - b.row(2)];
+    let u = dot(s, p) * inv;
+    let (zero, one) = (L::F8::zero(), L::F8::splat(1.0));
+    // `det != 0` and `0 <= u <= 1` (false for NaN, as `RangeInclusive::contains`; a NaN
+    // `det` gives a NaN `u`).
+    let mut mask = det.ne(zero).bits() & zero.le(u).bits() & u.le(one).bits();
     // No early return when no lane is left here: that branch went either way about as
     // often, and computing `v` and `t` for nothing is cheaper than its mispredictions
     // (2-4% more rays a second on bunny_sub1/sub2, A/B best of 3 rounds).
     // q = s × e1
     let q = [
-        det2(l, s[1], e1[2], e1[1], s[2]),
-        det2(l, s[2], e1[0], e1[2], s[0]),
-        det2(l, s[0], e1[1], e1[0], s[1]),
+        det2(s[1], e1[2], e1[1], s[2]),
+        det2(s[2], e1[0], e1[2], s[0]),
+        det2(s[0], e1[1], e1[0], s[1]),
     ];
-    let v = l.mul(dot(l, r.d, q), inv);
+    let v = dot(r.d, q) * inv;
     // The scalar test rejects `v < 0 || u + v > 1`: a NaN `v` is not rejected there.
-    mask &= !(l.lt(v, zero) | l.lt(one, l.add(u, v)));
-    let t = l.mul(dot(l, e2, q), inv);
-    mask &= l.lt(l.splat(r.t_min), t) & l.lt(t, l.splat(t_max));
+    mask &= !(v.lt(zero).bits() | one.lt(u + v).bits());
+    let t = dot(e2, q) * inv;
+    mask &= L::F8::splat(r.t_min).lt(t).bits() & t.lt(L::F8::splat(t_max)).bits();
     // Lanes past the block's triangles are never hit: their zero edges give `det = 0`
     // (or NaN for an infinite direction, and then a NaN `u`), so no caller reads an id
     // past the block.
     debug_assert!(mask & 0xff < 1 << b.n);
     BlockHits {
         mask: mask & 0xff,
-        t: l.store(t),
-        u: l.store(u),
-        v: l.store(v),
+        t: t.to_array(),
+        u: u.to_array(),
+        v: v.to_array(),
     }
 }

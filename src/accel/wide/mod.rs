@@ -1,6 +1,6 @@
 //! `bvh8`: an eight-wide BVH. The binary binned-SAH tree ([`build`]) is collapsed into
 //! nodes of up to eight children whose boxes are stored side by side (structure of
-//! arrays), so that one SIMD slab test ([`lanes`]) decides all eight children of a node;
+//! arrays), so that one SIMD slab test (eight [`crate::simd`] lanes) decides all eight children of a node;
 //! the children hit are visited nearest first, the others wait on a stack with their entry
 //! distance and are dropped when that lies beyond the closest hit found.
 //!
@@ -16,14 +16,14 @@
 //! - [`TriangleBvh`], over a triangle soup (every leaf one block): the triangle-only path
 //!   of `whitted bench rays` (compared with Embree).
 //!
-//! The lanes are AVX2 when the CPU has it (`is_x86_feature_detected!`, checked once when
-//! the tree is built), otherwise portable arrays. The block kernel gives the same bits on
+//! The lanes are AVX2 when the CPU has it ([`Cpu`], asked once when the tree is built; the
+//! eight-wide kernels gain nothing from AVX-512F, so they stop at AVX2), otherwise
+//! portable arrays. The block kernel gives the same bits on
 //! both; the node test uses no fused operations either, so both visit the same nodes.
 
 mod block;
 mod build;
 mod collapse;
-pub mod lanes;
 mod order;
 mod packet;
 mod pages;
@@ -38,8 +38,8 @@ pub use triangles::{MAX_TRIANGLES, ORDER_MIN, TooManyTriangles, TraceOptions, Tr
 
 use super::{AccelKind, Accelerator, Bvh2, Closest, TraversalStats, TriangleHit};
 use crate::math::{Aabb, Ray, Vec3};
+use crate::simd::{Cpu, Isa, Kernel, LaneKind, Portable};
 use block::{BlockStore, block_hits};
-use lanes::{Lanes, Portable};
 use pages::Pages;
 use traverse::{RayLanes, any_core, closest_core};
 use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
@@ -124,9 +124,8 @@ pub struct WideBvh {
     blocks: BlockStore,
     /// Leaves with a triangle block.
     block_count: usize,
-    /// The CPU's AVX2 token, found once at build instead of on every ray.
-    #[cfg(target_arch = "x86_64")]
-    avx2: Option<lanes::Avx2>,
+    /// The CPU's lanes, found once at build instead of on every ray.
+    cpu: Cpu,
     /// For at most [`SMALL`] items and no triangle blocks, the binary tree answers instead:
     /// one wide node would hold them all, and its per-ray set-up (ray broadcast to the
     /// lanes, child sort) costs more than the few scalar box tests it saves. On the
@@ -189,8 +188,7 @@ impl WideBvh {
             items,
             blocks,
             block_count,
-            #[cfg(target_arch = "x86_64")]
-            avx2: lanes::Avx2::detect(),
+            cpu: Cpu::at_most(LaneKind::Avx2),
             small,
         }
     }
@@ -204,24 +202,8 @@ impl WideBvh {
         self.block_count
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
-    fn closest_avx2<F>(
-        &self,
-        l: lanes::Avx2,
-        ray: &Ray,
-        t_max: f32,
-        stats: &mut TraversalStats,
-        test: F,
-    ) -> Closest
-    where
-        F: FnMut(u32, f32) -> Option<f32>,
-    {
-        self.closest_with(l, ray, t_max, stats, test)
-    }
-
     #[inline(always)]
-    fn closest_with<L: Lanes, F>(
+    fn closest_with<L: Isa, F>(
         &self,
         l: L,
         ray: &Ray,
@@ -275,24 +257,8 @@ impl WideBvh {
         Closest { t: t_max, triangle }
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
-    fn any_avx2<F>(
-        &self,
-        l: lanes::Avx2,
-        ray: &Ray,
-        t_max: f32,
-        stats: &mut TraversalStats,
-        test: F,
-    ) -> bool
-    where
-        F: FnMut(u32, f32) -> bool,
-    {
-        self.any_with(l, ray, t_max, stats, test)
-    }
-
     #[inline(always)]
-    fn any_with<L: Lanes, F>(
+    fn any_with<L: Isa, F>(
         &self,
         l: L,
         ray: &Ray,
@@ -381,13 +347,13 @@ impl Accelerator for WideBvh {
         if let Some(b) = &self.small {
             return b.closest(ray, t_max, stats, test);
         }
-        #[cfg(target_arch = "x86_64")]
-        if let Some(l) = self.avx2 {
-            // SAFETY: `detect` (at build) found AVX2, FMA, BMI1, BMI2 and LZCNT on this
-            // CPU, the features `closest_avx2` is compiled for.
-            return unsafe { self.closest_avx2(l, ray, t_max, stats, test) };
-        }
-        self.closest_with(Portable, ray, t_max, stats, test)
+        self.cpu.run(Query {
+            bvh: self,
+            ray,
+            t_max,
+            stats,
+            test: Closer(test),
+        })
     }
 
     #[inline]
@@ -398,13 +364,13 @@ impl Accelerator for WideBvh {
         if let Some(b) = &self.small {
             return b.any(ray, t_max, stats, test);
         }
-        #[cfg(target_arch = "x86_64")]
-        if let Some(l) = self.avx2 {
-            // SAFETY: `detect` (at build) found AVX2, FMA, BMI1, BMI2 and LZCNT, the
-            // features `any_avx2` is compiled for.
-            return unsafe { self.any_avx2(l, ray, t_max, stats, test) };
-        }
-        self.any_with(Portable, ray, t_max, stats, test)
+        self.cpu.run(Query {
+            bvh: self,
+            ray,
+            t_max,
+            stats,
+            test: Blocks(test),
+        })
     }
 
     fn memory_bytes(&self) -> usize {
@@ -413,6 +379,51 @@ impl Accelerator for WideBvh {
             + self.items.len() * 4
             + self.blocks.memory_bytes()
             + self.small.as_ref().map_or(0, |b| b.memory_bytes())
+    }
+}
+
+/// One ray's query of a [`WideBvh`] as a [`Kernel`]: `test` is a [`Closer`] (closest
+/// hit) or a [`Blocks`] (any hit).
+struct Query<'a, T> {
+    bvh: &'a WideBvh,
+    ray: &'a Ray,
+    t_max: f32,
+    stats: &'a mut TraversalStats,
+    test: T,
+}
+
+/// A closest-hit query's callback test.
+struct Closer<F>(F);
+/// An any-hit query's callback test.
+struct Blocks<F>(F);
+
+impl<F: FnMut(u32, f32) -> Option<f32>> Kernel for Query<'_, Closer<F>> {
+    type Output = Closest;
+    #[inline(always)]
+    fn run<S: Isa>(self, l: S) -> Closest {
+        let Query {
+            bvh,
+            ray,
+            t_max,
+            stats,
+            test,
+        } = self;
+        bvh.closest_with(l, ray, t_max, stats, test.0)
+    }
+}
+
+impl<F: FnMut(u32, f32) -> bool> Kernel for Query<'_, Blocks<F>> {
+    type Output = bool;
+    #[inline(always)]
+    fn run<S: Isa>(self, l: S) -> bool {
+        let Query {
+            bvh,
+            ray,
+            t_max,
+            stats,
+            test,
+        } = self;
+        bvh.any_with(l, ray, t_max, stats, test.0)
     }
 }
 

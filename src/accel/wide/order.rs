@@ -27,8 +27,8 @@
 //! threads.
 
 use super::rays::{CHUNK, Hit, TriangleRay};
-use super::traverse::prefetch;
 use crate::math::{Aabb, Vec3};
+use crate::simd::prefetch;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 

@@ -9,10 +9,10 @@
 //! their own, so the hits are those of single rays.
 //! Incoherent packets are traced ray by ray.
 
-use super::lanes::{Lanes, load3, splat3};
 use super::traverse::{NodeTest, ROBUST};
 use super::{Node8, safe_recip};
 use crate::math::Vec3;
+use crate::simd::{Isa, Lanes, Mask, load3, splat3};
 
 /// Rays a packet holds at most.
 pub const PACKET: usize = 16;
@@ -20,11 +20,11 @@ pub const PACKET: usize = 16;
 /// The packet's intervals in all lanes: origin `[o_lo, o_hi]` and reciprocal direction
 /// `[i_lo, i_hi]` per axis (the direction signs are shared, so the reciprocal is
 /// monotone over the packet).
-pub(super) struct PacketLanes<L: Lanes> {
-    o_lo: [L::F; 3],
-    o_hi: [L::F; 3],
-    i_lo: [L::F; 3],
-    i_hi: [L::F; 3],
+pub(super) struct PacketLanes<L: Isa> {
+    o_lo: [L::F8; 3],
+    o_hi: [L::F8; 3],
+    i_lo: [L::F8; 3],
+    i_hi: [L::F8; 3],
     near: [usize; 3],
     t_min: f32,
 }
@@ -33,8 +33,8 @@ pub(super) struct PacketLanes<L: Lanes> {
 /// to pay: their direction signs differ, their origins differ by more than
 /// `origin_tolerance`, or their directions spread by more than about 3°.
 #[inline(always)]
-pub(super) fn packet_bounds<L: Lanes>(
-    l: L,
+pub(super) fn packet_bounds<L: Isa>(
+    _: L,
     origins: &[Vec3],
     dirs: &[Vec3],
     t_min: f32,
@@ -68,10 +68,10 @@ pub(super) fn packet_bounds<L: Lanes>(
     let (a, b) = (safe_recip(d_lo), safe_recip(d_hi));
     let (i_lo, i_hi) = (a.min(b), a.max(b));
     Some(PacketLanes {
-        o_lo: splat3(l, o_lo),
-        o_hi: splat3(l, o_hi),
-        i_lo: splat3(l, i_lo),
-        i_hi: splat3(l, i_hi),
+        o_lo: splat3(o_lo),
+        o_hi: splat3(o_hi),
+        i_lo: splat3(i_lo),
+        i_hi: splat3(i_hi),
         near: [
             (s0 & 1) as usize,
             ((s0 >> 1) & 1) as usize,
@@ -81,27 +81,19 @@ pub(super) fn packet_bounds<L: Lanes>(
     })
 }
 
-impl<L: Lanes> NodeTest<L> for PacketLanes<L> {
+impl<L: Isa> NodeTest<L> for PacketLanes<L> {
     /// The children some ray of the packet may enter within `[t_min, t_max]` (`t_max`:
     /// the largest of the packet's rays), with a lower bound of their entry distances.
     #[inline(always)]
-    fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
+    fn hit(&self, _: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
         let [nx, ny, nz] = self.near;
-        let t0 = l.max(
-            l.max(self.range(l, n, 0, nx).0, self.range(l, n, 1, ny).0),
-            l.max(self.range(l, n, 2, nz).0, l.splat(self.t_min)),
-        );
-        let t1 = l.min(
-            l.mul(
-                l.min(
-                    l.min(self.range(l, n, 0, 1 - nx).1, self.range(l, n, 1, 1 - ny).1),
-                    self.range(l, n, 2, 1 - nz).1,
-                ),
-                l.splat(ROBUST),
-            ),
-            l.splat(t_max),
-        );
-        (l.le(t0, t1), l.store(t0))
+        let t0 = (self.range(n, 0, nx).0.max(self.range(n, 1, ny).0))
+            .max(self.range(n, 2, nz).0.max(L::F8::splat(self.t_min)));
+        let t1 = ((self.range(n, 0, 1 - nx).1.min(self.range(n, 1, 1 - ny).1))
+            .min(self.range(n, 2, 1 - nz).1)
+            * L::F8::splat(ROBUST))
+        .min(L::F8::splat(t_max));
+        (t0.le(t1).bits(), t0.to_array())
     }
 }
 
@@ -123,23 +115,20 @@ pub(super) fn ray_enters(b: &[f32; 6], o: Vec3, inv: Vec3, t_min: f32, t_max: f3
     t0 <= t1
 }
 
-impl<L: Lanes> PacketLanes<L> {
+impl<L: Isa> PacketLanes<L> {
     /// The range of the slab distance `(p − o)·inv` to the children's planes `p` of row
     /// `row` on `axis`, over `o ∈ [o_lo, o_hi]` and `inv ∈ [i_lo, i_hi]`: it is spanned by
     /// the four corner products (rounding is monotone, so the rounded corners bound
     /// every ray's rounded value). A function, not a closure in `hit`: LLVM left the
     /// closure out of line, and the intrinsics in it became calls.
     #[inline(always)]
-    fn range(&self, l: L, n: &Node8, axis: usize, row: usize) -> (L::F, L::F) {
-        let p = l.load(&n.bounds[2 * axis + row]);
-        let a = l.sub(p, self.o_hi[axis]);
-        let b = l.sub(p, self.o_lo[axis]);
+    fn range(&self, n: &Node8, axis: usize, row: usize) -> (L::F8, L::F8) {
+        let p = L::F8::from_array(n.bounds[2 * axis + row]);
+        let a = p - self.o_hi[axis];
+        let b = p - self.o_lo[axis];
         let (c, d) = (self.i_lo[axis], self.i_hi[axis]);
-        let (ac, ad, bc, bd) = (l.mul(a, c), l.mul(a, d), l.mul(b, c), l.mul(b, d));
-        (
-            l.min(l.min(ac, ad), l.min(bc, bd)),
-            l.max(l.max(ac, ad), l.max(bc, bd)),
-        )
+        let (ac, ad, bc, bd) = (a * c, a * d, b * c, b * d);
+        (ac.min(ad).min(bc.min(bd)), ac.max(ad).max(bc.max(bd)))
     }
 
     /// Per axis, which row of a box is the near plane for every ray of the packet.
@@ -151,18 +140,18 @@ impl<L: Lanes> PacketLanes<L> {
 
 /// A packet's rays in lanes, two rows of eight, to test a leaf's box against eight
 /// rays at once ([`PacketRays::enter`]). Lanes past the packet's rays never enter.
-pub(super) struct PacketRays<L: Lanes> {
-    o: [[L::F; 3]; 2],
-    inv: [[L::F; 3]; 2],
-    t_min: [L::F; 2],
+pub(super) struct PacketRays<L: Isa> {
+    o: [[L::F8; 3]; 2],
+    inv: [[L::F8; 3]; 2],
+    t_min: [L::F8; 2],
     near: [usize; 3],
 }
 
-impl<L: Lanes> PacketRays<L> {
+impl<L: Isa> PacketRays<L> {
     /// The rays `origins[k]`, `inv[k]` (reciprocal directions), `t_min[k]`, all with the
     /// direction signs that `near` says (those of the packet).
     #[inline(always)]
-    pub fn new(l: L, origins: &[Vec3], inv: &[Vec3], t_min: &[f32], near: [usize; 3]) -> Self {
+    pub fn new(_: L, origins: &[Vec3], inv: &[Vec3], t_min: &[f32], near: [usize; 3]) -> Self {
         let n = origins.len();
         debug_assert!(n <= PACKET && inv.len() == n && t_min.len() == n);
         let mut o = [[[0.0f32; 8]; 3]; 2];
@@ -177,9 +166,9 @@ impl<L: Lanes> PacketRays<L> {
             t[h][lane] = t_min[k];
         }
         Self {
-            o: [load3(l, &o[0]), load3(l, &o[1])],
-            inv: [load3(l, &i[0]), load3(l, &i[1])],
-            t_min: [l.load(&t[0]), l.load(&t[1])],
+            o: [load3(&o[0]), load3(&o[1])],
+            inv: [load3(&i[0]), load3(&i[1])],
+            t_min: [L::F8::from_array(t[0]), L::F8::from_array(t[1])],
             near,
         }
     }
@@ -188,21 +177,21 @@ impl<L: Lanes> PacketRays<L> {
     /// `[t_min[k], t_max[k]]`. The same float operations as [`ray_enters`], lane by lane:
     /// the same answers.
     #[inline(always)]
-    pub fn enter(&self, l: L, b: &[f32; 6], t_max: &[f32; PACKET]) -> u32 {
+    pub fn enter(&self, _: L, b: &[f32; 6], t_max: &[f32; PACKET]) -> u32 {
         let mut mask = 0;
         for h in 0..2 {
             let tm: &[f32; 8] = t_max[8 * h..8 * h + 8].try_into().expect("8 lanes");
-            let (mut t0, mut t1) = (self.t_min[h], l.load(tm));
+            let (mut t0, mut t1) = (self.t_min[h], L::F8::from_array(*tm));
             for a in 0..3 {
                 let (o, inv) = (self.o[h][a], self.inv[h][a]);
                 let (rn, rf) = (self.near[a], 1 - self.near[a]);
-                let near = l.mul(l.sub(l.splat(b[2 * a + rn]), o), inv);
-                let far = l.mul(l.sub(l.splat(b[2 * a + rf]), o), inv);
+                let near = (L::F8::splat(b[2 * a + rn]) - o) * inv;
+                let far = (L::F8::splat(b[2 * a + rf]) - o) * inv;
                 // `near > t0 ? near : t0` and `far < t1 ? far : t1`, as `ray_enters`.
-                t0 = l.max(near, t0);
-                t1 = l.min(l.mul(far, l.splat(ROBUST)), t1);
+                t0 = near.max(t0);
+                t1 = (far * L::F8::splat(ROBUST)).min(t1);
             }
-            mask |= l.le(t0, t1) << (8 * h);
+            mask |= t0.le(t1).bits() << (8 * h);
         }
         mask
     }

@@ -4,6 +4,7 @@ use super::block::{self, Block, BlockStore, block_hits};
 use super::*;
 use crate::geometry::{Mesh, intersect_triangle};
 use crate::math::Rng;
+use crate::simd::{Cpu, Isa, Kernel, LaneKind};
 
 const PORTABLE: TraceOptions = TraceOptions {
     portable: true,
@@ -247,10 +248,13 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
             let h = block_hits(Portable, block, &r, t_max);
             checked[0] += h.mask.count_ones() as usize;
             check(h, 0);
-            #[cfg(target_arch = "x86_64")]
-            if let Some(l) = lanes::Avx2::detect() {
-                // SAFETY: `detect` found AVX2, FMA, BMI1, BMI2 and LZCNT.
-                let h = unsafe { block_avx2(l, block, origin, dir, t_max) };
+            if let Some(cpu) = Cpu::new(LaneKind::Avx2) {
+                let h = cpu.run(BlockTest {
+                    block,
+                    origin,
+                    dir,
+                    t_max,
+                });
                 checked[1] += h.mask.count_ones() as usize;
                 check(h, 1);
             }
@@ -259,16 +263,21 @@ fn block_kernel_is_the_scalar_test_bit_for_bit() {
     assert!(checked[0] > 2000, "{checked:?} lanes hit");
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
-fn block_avx2(
-    l: lanes::Avx2,
-    b: Block<'_>,
+/// [`block_hits`] for one ray, on the lanes that run it.
+struct BlockTest<'a> {
+    block: Block<'a>,
     origin: Vec3,
     dir: Vec3,
     t_max: f32,
-) -> super::block::BlockHits {
-    block_hits(l, b, &RayLanes::new(l, origin, dir, 0.0), t_max)
+}
+
+impl Kernel for BlockTest<'_> {
+    type Output = super::block::BlockHits;
+    #[inline(always)]
+    fn run<S: Isa>(self, l: S) -> super::block::BlockHits {
+        let r = RayLanes::new(l, self.origin, self.dir, 0.0);
+        block_hits(l, self.block, &r, self.t_max)
+    }
 }
 
 /// The scene's case: some items are triangles in blocks, others (here triangles too, so
@@ -783,14 +792,39 @@ fn packet_leaf_box_test_is_the_scalar_one() {
         entered += want.count_ones();
         let p = PacketRays::new(Portable, &o, &inv, &t_min, near);
         assert_eq!(p.enter(Portable, &b, &t_max), want);
-        #[cfg(target_arch = "x86_64")]
-        if let Some(l) = super::lanes::Avx2::detect() {
-            let p = PacketRays::new(l, &o, &inv, &t_min, near);
-            assert_eq!(p.enter(l, &b, &t_max), want);
+        if let Some(cpu) = Cpu::new(LaneKind::Avx2) {
+            let enter = Enter {
+                o: &o,
+                inv: &inv,
+                t_min: &t_min,
+                near,
+                b: &b,
+                t_max: &t_max,
+            };
+            assert_eq!(cpu.run(enter), want);
         }
     }
     // Of about 17,000 rays, some enter and some do not.
     assert!(entered > 3000 && entered < 14000, "{entered}");
+}
+
+/// [`super::packet::PacketRays::enter`], on the lanes that run it.
+struct Enter<'a> {
+    o: &'a [Vec3],
+    inv: &'a [Vec3],
+    t_min: &'a [f32],
+    near: [usize; 3],
+    b: &'a [f32; 6],
+    t_max: &'a [f32; super::packet::PACKET],
+}
+
+impl Kernel for Enter<'_> {
+    type Output = u32;
+    #[inline(always)]
+    fn run<S: Isa>(self, l: S) -> u32 {
+        let p = super::packet::PacketRays::new(l, self.o, self.inv, self.t_min, self.near);
+        p.enter(l, self.b, self.t_max)
+    }
 }
 
 /// Every leaf's reference names its packed block (first triangle, count), the blocks

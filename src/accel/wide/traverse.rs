@@ -1,10 +1,10 @@
-//! The wide BVH's traversal loops, generic over the lanes and over what a leaf does.
-//! Everything here is `#[inline(always)]` so that it is compiled into the AVX2 (or
-//! portable) entry point that calls it.
+//! The wide BVH's traversal loops, generic over the instruction set ([`Isa`]: its eight
+//! lanes) and over what a leaf does. Everything here is `#[inline(always)]` so that it is
+//! compiled into the entry point ([`crate::simd::Cpu::run`]) that calls it.
 
-use super::lanes::{Lanes, splat3};
 use super::{LEAF_BIT, Node8, STACK, WIDTH, safe_recip};
 use crate::math::Vec3;
+use crate::simd::{Isa, Lanes, Mask, prefetch, splat3};
 use std::mem::MaybeUninit;
 
 /// `1 + 2·γ(3)` (Pharr, Jakob, Humphreys, *PBRT* 3rd ed., §3.9.2): scaling the slab test's
@@ -16,31 +16,31 @@ pub(super) const ROBUST: f32 =
 /// each axis which box row is the near plane (by the direction's sign), so the test needs
 /// no min/max per slab.
 #[derive(Clone, Copy)]
-pub(super) struct RayLanes<L: Lanes> {
-    pub o: [L::F; 3],
-    pub d: [L::F; 3],
-    inv: [L::F; 3],
+pub(super) struct RayLanes<L: Isa> {
+    pub o: [L::F8; 3],
+    pub d: [L::F8; 3],
+    inv: [L::F8; 3],
     /// `inv · ROBUST`, for the far planes (see `hit`).
-    inv_far: [L::F; 3],
+    inv_far: [L::F8; 3],
     near: [usize; 3],
     pub t_min: f32,
 }
 
 /// A node test: which of a node's eight children to enter, and lower bounds of their
 /// entry distances (for the nearest-first order and for culling behind a hit).
-pub(super) trait NodeTest<L: Lanes> {
+pub(super) trait NodeTest<L: Isa> {
     fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]);
 }
 
-impl<L: Lanes> RayLanes<L> {
+impl<L: Isa> RayLanes<L> {
     #[inline(always)]
-    pub fn new(l: L, origin: Vec3, dir: Vec3, t_min: f32) -> Self {
+    pub fn new(_: L, origin: Vec3, dir: Vec3, t_min: f32) -> Self {
         let inv = safe_recip(dir);
         Self {
-            o: splat3(l, origin),
-            d: splat3(l, dir),
-            inv: splat3(l, inv),
-            inv_far: splat3(l, inv * ROBUST),
+            o: splat3(origin),
+            d: splat3(dir),
+            inv: splat3(inv),
+            inv_far: splat3(inv * ROBUST),
             near: [
                 (inv.x < 0.0) as usize,
                 (inv.y < 0.0) as usize,
@@ -54,61 +54,51 @@ impl<L: Lanes> RayLanes<L> {
     /// closure: LLVM may leave a closure out of line, compiled without AVX2, with a call
     /// for every intrinsic.)
     #[inline(always)]
-    fn slab(&self, l: L, n: &Node8, axis: usize, row: usize, inv: &[L::F; 3]) -> L::F {
-        l.mul(
-            l.sub(l.load(&n.bounds[2 * axis + row]), self.o[axis]),
-            inv[axis],
-        )
+    fn slab(&self, n: &Node8, axis: usize, row: usize, inv: &[L::F8; 3]) -> L::F8 {
+        (L::F8::from_array(n.bounds[2 * axis + row]) - self.o[axis]) * inv[axis]
     }
 }
 
-impl<L: Lanes> NodeTest<L> for RayLanes<L> {
+impl<L: Isa> NodeTest<L> for RayLanes<L> {
     /// Slab test of the eight children: the mask of those entered within
     /// `[t_min, t_max]`, and their entry distances.
     #[inline(always)]
-    fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
-        self.hit_rows(l, n, t_max, self.near)
+    fn hit(&self, _: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
+        self.hit_rows(n, t_max, self.near)
     }
 }
 
 /// A ray whose near rows are read masked to one bit, so that the compiler sees them in
 /// range and checks nothing: for streams, which read them from memory at every step.
-pub(super) struct MaskedRows<'r, L: Lanes>(pub &'r RayLanes<L>);
+pub(super) struct MaskedRows<'r, L: Isa>(pub &'r RayLanes<L>);
 
-impl<L: Lanes> NodeTest<L> for MaskedRows<'_, L> {
+impl<L: Isa> NodeTest<L> for MaskedRows<'_, L> {
     #[inline(always)]
-    fn hit(&self, l: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
+    fn hit(&self, _: L, n: &Node8, t_max: f32) -> (u32, [f32; 8]) {
         let [x, y, z] = self.0.near;
         debug_assert!(x < 2 && y < 2 && z < 2);
-        self.0.hit_rows(l, n, t_max, [x & 1, y & 1, z & 1])
+        self.0.hit_rows(n, t_max, [x & 1, y & 1, z & 1])
     }
 }
 
-impl<L: Lanes> RayLanes<L> {
+impl<L: Isa> RayLanes<L> {
     /// The slab test with the near row of each axis given (`near`, 0 or 1 each).
     #[inline(always)]
-    fn hit_rows(&self, l: L, n: &Node8, t_max: f32, near: [usize; 3]) -> (u32, [f32; 8]) {
+    fn hit_rows(&self, n: &Node8, t_max: f32, near: [usize; 3]) -> (u32, [f32; 8]) {
         let [nx, ny, nz] = near;
         let (inv, far) = (&self.inv, &self.inv_far);
-        let t0 = l.max(
-            l.max(self.slab(l, n, 0, nx, inv), self.slab(l, n, 1, ny, inv)),
-            l.max(self.slab(l, n, 2, nz, inv), l.splat(self.t_min)),
-        );
+        let t0 = (self.slab(n, 0, nx, inv).max(self.slab(n, 1, ny, inv)))
+            .max(self.slab(n, 2, nz, inv).max(L::F8::splat(self.t_min)));
         // The exits are scaled by ROBUST through the reciprocal (`inv_far`), not after
         // the minimum: one multiplication fewer on the way to the mask, which the next
         // step waits for. With the reciprocal's rounding that is four roundings against
         // ROBUST's `1 + 6ε`, still an upper bound: `(1 − ε)^4 · (1 + 6ε) > 1`.
-        let t1 = l.min(
-            l.min(
-                l.min(
-                    self.slab(l, n, 0, 1 - nx, far),
-                    self.slab(l, n, 1, 1 - ny, far),
-                ),
-                self.slab(l, n, 2, 1 - nz, far),
-            ),
-            l.splat(t_max),
-        );
-        (l.le(t0, t1), l.store(t0))
+        let t1 = (self
+            .slab(n, 0, 1 - nx, far)
+            .min(self.slab(n, 1, 1 - ny, far)))
+        .min(self.slab(n, 2, 1 - nz, far))
+        .min(L::F8::splat(t_max));
+        (t0.le(t1).bits(), t0.to_array())
     }
 }
 
@@ -173,7 +163,7 @@ impl ClosestWalk<'_> {
     /// (a leaf's is at `leaf_at(index)`), to be there when this walk's turn comes again.
     /// False when the walk is over.
     #[inline(always)]
-    pub fn step<const PREFETCH: bool, L: Lanes, T: NodeTest<L>>(
+    pub fn step<const PREFETCH: bool, L: Isa, T: NodeTest<L>>(
         &mut self,
         l: L,
         nodes: &[Node8],
@@ -277,7 +267,7 @@ impl ClosestWalk<'_> {
 #[inline(always)]
 pub(super) fn closest_core<
     const PREFETCH: bool,
-    L: Lanes,
+    L: Isa,
     T: NodeTest<L>,
     F: FnMut(u32, &mut f32),
 >(
@@ -307,7 +297,7 @@ impl AnyWalk<'_> {
     /// One node or leaf, as [`ClosestWalk::step`]; `leaf(index)` is true when one of the
     /// leaf's items blocks the ray.
     #[inline(always)]
-    pub fn step<const PREFETCH: bool, L: Lanes, T: NodeTest<L>>(
+    pub fn step<const PREFETCH: bool, L: Isa, T: NodeTest<L>>(
         &mut self,
         l: L,
         nodes: &[Node8],
@@ -357,7 +347,7 @@ impl AnyWalk<'_> {
 /// Any hit: `leaf(index)` is true when one of the leaf's items blocks the ray; with
 /// `PREFETCH` as [`closest_core`].
 #[inline(always)]
-pub(super) fn any_core<const PREFETCH: bool, L: Lanes, T: NodeTest<L>, F: FnMut(u32) -> bool>(
+pub(super) fn any_core<const PREFETCH: bool, L: Isa, T: NodeTest<L>, F: FnMut(u32) -> bool>(
     l: L,
     nodes: &[Node8],
     ray: &T,
@@ -398,19 +388,4 @@ fn fetch<const PREFETCH: bool>(nodes: &[Node8], r: u32, leaf_at: &impl Fn(u32) -
             prefetch(p.wrapping_add(64 * k));
         }
     }
-}
-
-/// Asks for the cache line holding `p`.
-#[inline(always)]
-pub(super) fn prefetch(p: *const i8) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        // SAFETY: SSE is part of x86-64, so `prefetcht0` exists on every CPU this code
-        // runs on; a prefetch reads nothing architecturally and never faults, whatever
-        // the address.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
 }

@@ -11,7 +11,6 @@
 //! `first = 2^28 − 1`, which no block reaches below that count.
 
 use super::block::{Block, BlockStore, BlockTriangle, Blocks, WORDS, block_hits, pack};
-use super::lanes::{Lanes, Portable};
 use super::order::{Answer, Scratch, sorting_pays};
 use super::packet::{PACKET, PacketRays, packet_bounds};
 use super::pages::Pages;
@@ -24,19 +23,20 @@ use super::traverse::{
 use super::{EMPTY_SLOT, LEAF_BIT, MAX_LEAF, Node8, build, safe_recip};
 use crate::accel::TraversalStats;
 use crate::math::{Aabb, Vec3};
+use crate::simd::{Cpu, Isa, Kernel, LaneKind, Portable};
 use rayon::prelude::*;
 use std::sync::{Mutex, OnceLock, PoisonError};
 use std::time::Instant;
 
 /// A ray being traced by a batch query: its lanes, its answer so far (a hit; nothing for
 /// any-hit, whose walk ends at the first), and where the answer goes.
-struct Live<L: Lanes, S> {
+struct Live<L: Isa, S> {
     ray: RayLanes<L>,
     state: S,
     index: usize,
 }
 
-impl<L: Lanes, S> Live<L, S> {
+impl<L: Isa, S> Live<L, S> {
     #[inline(always)]
     fn new(l: L, rays: &[TriangleRay], index: usize, state: S) -> Self {
         let r = &rays[index];
@@ -55,7 +55,7 @@ impl<L: Lanes, S> Live<L, S> {
 /// flight are the first `n` slots, so that the loop tests no slot for a ray: once no
 /// ray is left to start, a finished slot is swapped with the last in flight.
 #[inline(always)]
-fn stream<L: Lanes, S: Copy, E, A>(
+fn stream<L: Isa, S: Copy, E, A>(
     l: L,
     rays: &[TriangleRay],
     state: S,
@@ -119,7 +119,7 @@ const COHERENCE_SAMPLES: usize = 64;
 /// A packet's rays in lanes for the leaf-box test, and each ray prepared for the block
 /// kernel (once per packet, not at every leaf).
 #[inline(always)]
-fn packet_rays<L: Lanes>(
+fn packet_rays<L: Isa>(
     l: L,
     rays: &[TriangleRay],
     near: [usize; 3],
@@ -240,9 +240,8 @@ pub struct TriangleBvh {
     bounds: Aabb,
     /// A sorted batch's working memory, kept for the next ([`Scratch`]).
     scratch: Mutex<Scratch>,
-    /// The CPU's AVX2 token, found once at build instead of on every batch.
-    #[cfg(target_arch = "x86_64")]
-    avx2: Option<super::lanes::Avx2>,
+    /// The CPU's lanes, found once at build instead of on every batch.
+    cpu: Cpu,
 }
 
 impl TriangleBvh {
@@ -308,8 +307,7 @@ impl TriangleBvh {
             } else {
                 PACKET_ORIGIN_SPREAD * all.extent().length()
             },
-            #[cfg(target_arch = "x86_64")]
-            avx2: super::lanes::Avx2::detect(),
+            cpu: Cpu::at_most(LaneKind::Avx2),
         })
     }
 
@@ -376,11 +374,7 @@ impl TriangleBvh {
 
     /// Which lanes the SIMD kernels use on this CPU.
     pub fn lanes_name(&self) -> &'static str {
-        #[cfg(target_arch = "x86_64")]
-        if self.avx2.is_some() {
-            return "avx2";
-        }
-        "portable"
+        self.cpu.kind().name()
     }
 
     /// Closest hits of `rays` into `out` (same length), in parallel over rayon's pool,
@@ -486,54 +480,31 @@ impl TriangleBvh {
 
     /// Closest hits on the calling thread.
     pub fn closest_chunk(&self, rays: &[TriangleRay], out: &mut [Hit], opts: TraceOptions) {
-        #[cfg(target_arch = "x86_64")]
-        if !opts.portable
-            && let Some(l) = self.avx2
-        {
-            // SAFETY: `detect` found AVX2, FMA, BMI1, BMI2 and LZCNT, the features
-            // `closest_avx2` is built for.
-            unsafe { self.closest_avx2(l, rays, out, opts) };
-            return;
-        }
-        self.closest_lanes(Portable, rays, out, opts);
+        self.cpu_for(opts).run(Chunk {
+            bvh: self,
+            rays,
+            out,
+            opts,
+        });
     }
 
     /// Any-hit answers on the calling thread.
     pub fn any_chunk(&self, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
-        #[cfg(target_arch = "x86_64")]
-        if !opts.portable
-            && let Some(l) = self.avx2
-        {
-            // SAFETY: `detect` found AVX2, FMA, BMI1, BMI2 and LZCNT, the features
-            // `any_avx2` is built for.
-            unsafe { self.any_avx2(l, rays, out, opts) };
-            return;
+        self.cpu_for(opts).run(Chunk {
+            bvh: self,
+            rays,
+            out,
+            opts,
+        });
+    }
+
+    /// The lanes `opts` asks for: this CPU's, or the portable ones.
+    fn cpu_for(&self, opts: TraceOptions) -> Cpu {
+        if opts.portable {
+            Cpu::PORTABLE
+        } else {
+            self.cpu
         }
-        self.any_lanes(Portable, rays, out, opts);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
-    fn closest_avx2(
-        &self,
-        l: super::lanes::Avx2,
-        rays: &[TriangleRay],
-        out: &mut [Hit],
-        opts: TraceOptions,
-    ) {
-        self.closest_lanes(l, rays, out, opts);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
-    fn any_avx2(
-        &self,
-        l: super::lanes::Avx2,
-        rays: &[TriangleRay],
-        out: &mut [bool],
-        opts: TraceOptions,
-    ) {
-        self.any_lanes(l, rays, out, opts);
     }
 
     /// Nodes visited and leaf blocks tested by `rays` (closest hit, then any hit), on
@@ -578,7 +549,7 @@ impl TriangleBvh {
     }
 
     #[inline(always)]
-    fn closest_lanes<L: Lanes>(
+    fn closest_lanes<L: Isa>(
         &self,
         l: L,
         rays: &[TriangleRay],
@@ -608,13 +579,7 @@ impl TriangleBvh {
     }
 
     #[inline(always)]
-    fn any_lanes<L: Lanes>(
-        &self,
-        l: L,
-        rays: &[TriangleRay],
-        out: &mut [bool],
-        opts: TraceOptions,
-    ) {
+    fn any_lanes<L: Isa>(&self, l: L, rays: &[TriangleRay], out: &mut [bool], opts: TraceOptions) {
         let mut unused = TraversalStats::default();
         let v = self.view();
         match self.tracing(rays, opts.tracing) {
@@ -670,7 +635,7 @@ impl TriangleBvh {
     /// instead of queueing one after another. Each ray's walk and hit are those of
     /// [`Self::closest_one`].
     #[inline(always)]
-    fn closest_stream<L: Lanes>(&self, l: L, v: View<'_>, rays: &[TriangleRay], out: &mut [Hit]) {
+    fn closest_stream<L: Isa>(&self, l: L, v: View<'_>, rays: &[TriangleRay], out: &mut [Hit]) {
         out.fill(Hit::MISS);
         if self.leaves == 0 {
             return;
@@ -705,7 +670,7 @@ impl TriangleBvh {
 
     /// Any-hit answers of `rays`, [`STREAM`] at a time in turn, as [`Self::closest_stream`].
     #[inline(always)]
-    fn any_stream<L: Lanes>(&self, l: L, v: View<'_>, rays: &[TriangleRay], out: &mut [bool]) {
+    fn any_stream<L: Isa>(&self, l: L, v: View<'_>, rays: &[TriangleRay], out: &mut [bool]) {
         out.fill(false);
         if self.leaves == 0 {
             return;
@@ -731,7 +696,7 @@ impl TriangleBvh {
     /// Traces `rays` (at most [`PACKET`]) as one packet if they are coherent, and says
     /// whether it did.
     #[inline(always)]
-    fn closest_packet<L: Lanes>(
+    fn closest_packet<L: Isa>(
         &self,
         l: L,
         v: View<'_>,
@@ -796,7 +761,7 @@ impl TriangleBvh {
 
     /// Any-hit answers for a coherent packet, as [`Self::closest_packet`].
     #[inline(always)]
-    fn any_packet<L: Lanes>(
+    fn any_packet<L: Isa>(
         &self,
         l: L,
         v: View<'_>,
@@ -849,11 +814,7 @@ impl TriangleBvh {
 
     /// The packet test for `rays`, if they are coherent and all have a valid extent.
     #[inline(always)]
-    fn packet<L: Lanes>(
-        &self,
-        l: L,
-        rays: &[TriangleRay],
-    ) -> Option<super::packet::PacketLanes<L>> {
+    fn packet<L: Isa>(&self, l: L, rays: &[TriangleRay]) -> Option<super::packet::PacketLanes<L>> {
         if rays.len() < 4 || self.leaves == 0 {
             return None;
         }
@@ -873,7 +834,7 @@ impl TriangleBvh {
     }
 
     #[inline(always)]
-    pub(super) fn closest_one<L: Lanes>(
+    pub(super) fn closest_one<L: Isa>(
         &self,
         l: L,
         v: View<'_>,
@@ -912,7 +873,7 @@ impl TriangleBvh {
     }
 
     #[inline(always)]
-    fn any_one<L: Lanes>(
+    fn any_one<L: Isa>(
         &self,
         l: L,
         v: View<'_>,
@@ -938,6 +899,31 @@ impl TriangleBvh {
             },
             |leaf| self.leaf_address(leaf),
         )
+    }
+}
+
+/// A batch query of a [`TriangleBvh`] on the calling thread as a [`Kernel`]: closest
+/// hits into `[Hit]`, any hits into `[bool]`.
+struct Chunk<'a, T> {
+    bvh: &'a TriangleBvh,
+    rays: &'a [TriangleRay],
+    out: &'a mut [T],
+    opts: TraceOptions,
+}
+
+impl Kernel for Chunk<'_, Hit> {
+    type Output = ();
+    #[inline(always)]
+    fn run<S: Isa>(self, l: S) {
+        self.bvh.closest_lanes(l, self.rays, self.out, self.opts);
+    }
+}
+
+impl Kernel for Chunk<'_, bool> {
+    type Output = ();
+    #[inline(always)]
+    fn run<S: Isa>(self, l: S) {
+        self.bvh.any_lanes(l, self.rays, self.out, self.opts);
     }
 }
 

@@ -13,14 +13,14 @@
 //! are bit-identical; the tests compare whole frames against `render`.
 
 use super::compiled::{Columns, Compiled, Cone, FastShape, Placement};
-use super::lanes::{Lanes, Mask, N, V3, offset_origin};
-use super::{CameraFrame, View};
+use super::{CameraFrame, N, View};
 use crate::geometry::ShapeHit;
 use crate::math::{Color, Ray, Vec3};
 use crate::render::{MediumStack, RayStats};
 use crate::sampling::sampler::{self, CameraSample};
 use crate::scene::Scene;
 use crate::shading::{Falloff, Light, Material, Pattern, PatternKind};
+use crate::simd::{Lanes16 as Lanes, Mask, V3, offset_origin};
 
 /// Tile width in pixels: 32 × [`super::STRIP_ROWS`] primary rays per wavefront.
 pub const TILE_W: u32 = 32;

@@ -13,25 +13,21 @@
 //! - **Brute force for small scenes** ([`compiled`]): up to a few dozen primitives are all
 //!   tested against each packet, which needs no coherence; larger scenes go through the
 //!   scene's accelerator lane by lane.
-//! - **AVX-512 or AVX2 by runtime detection** ([`avx512`], [`avx2`]), a portable fallback
-//!   elsewhere ([`lanes`]).
+//! - **AVX-512 or AVX2 by runtime detection**, a portable fallback elsewhere: the kernels
+//!   are generic over [`crate::simd::Lanes16`] and run through [`crate::simd::Cpu::run`].
 //!
 //! Ray counts are the reference's: one primary ray per pixel, the same shadow, reflected
 //! and refracted rays.
 
-#[cfg(target_arch = "x86_64")]
-mod avx2;
-#[cfg(target_arch = "x86_64")]
-mod avx512;
 pub mod compiled;
 pub mod kernels;
-pub mod lanes;
 
 use crate::camera::{CameraDesc, CameraError};
 use crate::math::{Ray, Vec3};
 use crate::render::RayStats;
 use crate::sampling::Image;
 use crate::scene::Scene;
+use crate::simd::{Cpu, Isa, Kernel};
 use compiled::Compiled;
 use kernels::{Primary, StripJob, Workspace};
 use rayon::prelude::*;
@@ -73,53 +69,11 @@ impl View {
     }
 }
 
-/// Which lanes the kernels run in (always sixteen of them; see [`lanes`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LaneKind {
-    /// Plain arrays (SSE2 or NEON by the compiler): runs everywhere.
-    Portable,
-    /// Two 256-bit AVX2 registers, only where the CPU has AVX2 and FMA.
-    Avx2,
-    /// One 512-bit AVX-512 register, only where the CPU has AVX-512F.
-    Avx512,
-}
+pub use crate::simd::LaneKind;
 
-impl LaneKind {
-    /// The widest kind this CPU runs.
-    pub fn best() -> LaneKind {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if avx512::available() {
-                return LaneKind::Avx512;
-            }
-            if avx2::available() {
-                return LaneKind::Avx2;
-            }
-        }
-        LaneKind::Portable
-    }
-
-    /// Whether this CPU runs this kind.
-    pub fn available(self) -> bool {
-        match self {
-            LaneKind::Portable => true,
-            #[cfg(target_arch = "x86_64")]
-            LaneKind::Avx2 => avx2::available(),
-            #[cfg(target_arch = "x86_64")]
-            LaneKind::Avx512 => avx512::available(),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            LaneKind::Portable => "portable",
-            LaneKind::Avx2 => "avx2",
-            LaneKind::Avx512 => "avx512",
-        }
-    }
-}
+/// Lanes per packet: sixteen on every kind (AVX-512: one register, AVX2: a pair,
+/// portable: an array), so one packet shape and one set of kernels serve them all.
+pub const N: usize = 16;
 
 /// `Camera`'s numbers for one frame, computed with `Camera::new`'s arithmetic (so the rays
 /// are bit-identical; tested) and public so the kernels can make sixteen rays at once.
@@ -222,7 +176,7 @@ thread_local! {
 pub struct FastRenderer {
     scene: Arc<Scene>,
     compiled: Compiled,
-    lanes: LaneKind,
+    lanes: Cpu,
     pool: Option<rayon::ThreadPool>,
 }
 
@@ -233,7 +187,7 @@ impl FastRenderer {
         FastRenderer {
             scene,
             compiled,
-            lanes: LaneKind::best(),
+            lanes: Cpu::best(),
             pool: None,
         }
     }
@@ -248,16 +202,12 @@ impl FastRenderer {
     /// Uses `lanes` if this CPU has them; else the widest narrower kind it has (AVX-512,
     /// then AVX2, then portable).
     pub fn with_lanes(mut self, lanes: LaneKind) -> Self {
-        self.lanes = [LaneKind::Avx512, LaneKind::Avx2, LaneKind::Portable]
-            .into_iter()
-            .skip_while(|&k| k != lanes)
-            .find(|k| k.available())
-            .unwrap_or(LaneKind::Portable);
+        self.lanes = Cpu::at_most(lanes);
         self
     }
 
     pub fn lanes(&self) -> LaneKind {
-        self.lanes
+        self.lanes.kind()
     }
 
     pub fn scene(&self) -> &Arc<Scene> {
@@ -406,7 +356,7 @@ pub fn render_scene(
     compiled.eye_cones(camera.origin, &mut eye_cones);
     let (rw, rh) = (x1 - x0, y1 - y0);
     let mut image = Image::new(rw, rh);
-    let lanes = LaneKind::best();
+    let lanes = Cpu::best();
     let pixels = (rw * rh) as usize;
     let done = AtomicUsize::new(0);
     let stopped = AtomicBool::new(false);
@@ -471,19 +421,25 @@ pub fn why_not(scene: &Scene) -> Option<&'static str> {
 }
 
 fn render_strip(
-    lanes: LaneKind,
+    lanes: Cpu,
     job: &StripJob,
     ws: &mut Workspace,
     out: &mut [crate::math::Color],
 ) -> RayStats {
-    match lanes {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `FastRenderer::lanes` holds `Avx512` only after `avx512::available()`
-        // said yes (`LaneKind::best`, `with_lanes`).
-        LaneKind::Avx512 => unsafe { avx512::render_strip_avx512(job, ws, out) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: likewise `Avx2` only after `avx2::available()`.
-        LaneKind::Avx2 => unsafe { avx2::render_strip_avx2(job, ws, out) },
-        _ => kernels::render_strip::<lanes::Portable>(job, ws, out),
+    lanes.run(Strip { job, ws, out })
+}
+
+/// [`kernels::render_strip`] as a [`Kernel`], on the sixteen lanes of each kind.
+struct Strip<'a, 'j> {
+    job: &'a StripJob<'j>,
+    ws: &'a mut Workspace,
+    out: &'a mut [crate::math::Color],
+}
+
+impl Kernel for Strip<'_, '_> {
+    type Output = RayStats;
+    #[inline(always)]
+    fn run<S: Isa>(self, _: S) -> RayStats {
+        kernels::render_strip::<S::F16>(self.job, self.ws, self.out)
     }
 }
