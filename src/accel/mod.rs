@@ -269,6 +269,71 @@ impl Accel {
     pub fn build(kind: AccelKind, bounds: &[Aabb]) -> Accel {
         Accel::build_with_triangles(kind, bounds, &[])
     }
+
+    /// Closest hits of up to [`wide::PACKET`] rays at once (each with `t_min = 0`), one
+    /// [`Closest`] each: the wide BVH walks them as `tracing` says
+    /// ([`WideBvh::closest_packet`]: coherent packets, streams), the others ray by ray.
+    /// `test(item, lanes, t_max)` tests an item against the rays of the mask `lanes`,
+    /// narrows their `t_max` to its hits and returns the mask of those it narrowed.
+    pub fn closest_packet<F>(
+        &self,
+        rays: &[wide::TriangleRay],
+        tracing: wide::Tracing,
+        out: &mut [Closest],
+        stats: &mut TraversalStats,
+        mut test: F,
+    ) where
+        F: FnMut(u32, u32, &mut [f32; wide::PACKET]) -> u32,
+    {
+        if let Accel::Bvh(w) = self {
+            return w.closest_packet(rays, tracing, out, stats, test);
+        }
+        assert!(rays.len() <= wide::PACKET && out.len() == rays.len());
+        for (k, (r, o)) in rays.iter().zip(out.iter_mut()).enumerate() {
+            *o = wide::closest_lane(self, k, r, stats, &mut test);
+        }
+    }
+
+    /// Any-hit answers of up to [`wide::PACKET`] rays (bit `k`: `rays[k]` is blocked),
+    /// walked as [`Accel::closest_packet`]; `test(item, lanes, t_max)` returns the rays
+    /// of `lanes` that the item blocks.
+    pub fn any_packet<F>(
+        &self,
+        rays: &[wide::TriangleRay],
+        tracing: wide::Tracing,
+        stats: &mut TraversalStats,
+        mut test: F,
+    ) -> u32
+    where
+        F: FnMut(u32, u32, &[f32; wide::PACKET]) -> u32,
+    {
+        if let Accel::Bvh(w) = self {
+            return w.any_packet(rays, tracing, stats, test);
+        }
+        assert!(rays.len() <= wide::PACKET);
+        let mut blocked = 0;
+        for (k, r) in rays.iter().enumerate() {
+            blocked |= (wide::any_lane(self, k, r, stats, &mut test) as u32) << k;
+        }
+        blocked
+    }
+}
+
+impl wide::OneRay for Accel {
+    #[inline(always)]
+    fn one_closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
+    where
+        F: FnMut(u32, f32) -> Option<f32>,
+    {
+        self.closest(ray, t_max, stats, test)
+    }
+    #[inline(always)]
+    fn one_any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
+    where
+        F: FnMut(u32, f32) -> bool,
+    {
+        self.any(ray, t_max, stats, test)
+    }
 }
 
 #[cfg(test)]

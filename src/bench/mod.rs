@@ -1,7 +1,8 @@
 //! Benchmark support, the top layer of the library: generated scenes ([`scenes`]), the
-//! ray and hit files shared with the Embree comparator ([`ray_file`]) and small timing
-//! helpers. The `whitted bench` subcommands only parse flags and print over these.
+//! ray and hit files shared with the Embree comparator ([`ray_file`]), the renderer
+//! against the reference ([`paths`]) and small timing helpers. The `whitted bench` subcommands only parse flags and print over these.
 
+pub mod paths;
 pub mod ray_file;
 pub mod scenes;
 

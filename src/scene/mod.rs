@@ -5,6 +5,7 @@
 pub mod animation;
 mod builtin;
 mod desc;
+mod packet;
 
 pub use builtin::default_scene_toml;
 pub use desc::{MeshObjectDesc, MovingObjectDesc, ObjectDesc, RenderSettings, SceneDesc};

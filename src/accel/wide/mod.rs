@@ -21,6 +21,7 @@
 //! portable arrays. The block kernel gives the same bits on
 //! both; the node test uses no fused operations either, so both visit the same nodes.
 
+mod batch;
 mod block;
 mod build;
 mod collapse;
@@ -32,7 +33,9 @@ mod rays;
 mod traverse;
 mod triangles;
 
+pub(crate) use batch::{OneRay, any_lane, closest_lane};
 pub use block::BlockTriangle;
+pub use packet::PACKET;
 pub use rays::{Hit, Tracing, TriangleRay};
 pub use triangles::{MAX_TRIANGLES, ORDER_MIN, TooManyTriangles, TraceOptions, TriangleBvh};
 
@@ -132,6 +135,11 @@ pub struct WideBvh {
     /// built-in six-object scene the whole render ran at 21-23 Mrays/s with the wide tree
     /// against 27 with the binary one.
     small: Option<Box<Bvh2>>,
+    /// How far apart the origins of a packet's rays may lie (as for [`TriangleBvh`]).
+    origin_tolerance: f32,
+    /// Each leaf's box, for the packets' per-ray leaf test ([`batch`]); made from the
+    /// nodes when packets first need them.
+    leaf_boxes: std::sync::OnceLock<Vec<[f32; 6]>>,
 }
 
 /// Up to this many callback items, [`WideBvh`] uses the binary tree (see its `small`).
@@ -182,6 +190,15 @@ impl WideBvh {
         let blocks = BlockStore::from_packed(words);
         let small =
             (bounds.len() <= SMALL && block_count == 0).then(|| Box::new(Bvh2::build(bounds)));
+        let all = bounds
+            .iter()
+            .filter(|b| b.is_finite())
+            .fold(Aabb::EMPTY, |a, b| a.union(*b));
+        let origin_tolerance = if all.is_empty() {
+            0.0
+        } else {
+            triangles::PACKET_ORIGIN_SPREAD * all.extent().length()
+        };
         Self {
             nodes: Pages::from_vec(c.nodes),
             leaves,
@@ -190,7 +207,15 @@ impl WideBvh {
             block_count,
             cpu: Cpu::at_most(LaneKind::Avx2),
             small,
+            origin_tolerance,
+            leaf_boxes: std::sync::OnceLock::new(),
         }
+    }
+
+    /// The leaves' boxes by leaf index, made on first use.
+    fn leaf_boxes(&self) -> &[[f32; 6]] {
+        self.leaf_boxes
+            .get_or_init(|| batch::leaf_boxes(&self.nodes, self.leaves.len()))
     }
 
     pub fn node_count(&self) -> usize {
@@ -379,6 +404,7 @@ impl Accelerator for WideBvh {
             + self.items.len() * 4
             + self.blocks.memory_bytes()
             + self.small.as_ref().map_or(0, |b| b.memory_bytes())
+            + self.leaf_boxes.get().map_or(0, |b| b.len() * 24)
     }
 }
 

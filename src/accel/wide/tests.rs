@@ -936,3 +936,134 @@ fn coincident_copies_are_found_every_way() {
         }
     }
 }
+
+/// The scene BVH's batched queries ([`WideBvh::closest_packet`], `any_packet`) on a mix
+/// of block triangles and callback items, every way of walking on both lane kinds: each
+/// ray's single-ray answer, bit for bit.
+#[test]
+fn wide_bvh_batches_give_the_single_ray_answers() {
+    let tris = soup(51, 3000);
+    let mesh = soup_mesh(&tris);
+    let bounds: Vec<Aabb> = tris.iter().map(|t| Aabb::from_points(*t)).collect();
+    let triangles: Vec<Option<BlockTriangle>> = tris
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| (i % 3 != 1).then(|| BlockTriangle::from_corners(t)))
+        .collect();
+    let w = WideBvh::build_with_triangles(&bounds, &triangles);
+    let mut all = camera_rays(Vec3::new(0.5, 0.8, 3.0), 32);
+    all.extend(rays(52, 400));
+    // Shadow-like: short extents.
+    all.extend(
+        rays(53, 160)
+            .into_iter()
+            .map(|r| TriangleRay { t_max: 1.5, ..r }),
+    );
+    let (mut packet_nodes, mut single_nodes, mut from_callback) = (0, 0, 0);
+    for chunk in all.chunks(PACKET) {
+        let want: Vec<_> = chunk
+            .iter()
+            .map(|r| {
+                let ray = Ray::new(r.origin, r.dir);
+                let last = std::cell::Cell::new(None);
+                let mut s = TraversalStats::default();
+                let c = w.closest(&ray, r.t_max, &mut s, |i, t_max| {
+                    let h = intersect_triangle(&mesh, i, &ray, t_max)?;
+                    last.set(Some(i));
+                    Some(h.t)
+                });
+                let any = w.any(&ray, r.t_max, &mut s, |i, t_max| {
+                    intersect_triangle(&mesh, i, &ray, t_max).is_some()
+                });
+                (
+                    c,
+                    (c.t < r.t_max && c.triangle.is_none()).then(|| last.get()),
+                    any,
+                )
+            })
+            .collect();
+        for tracing in [
+            Tracing::Auto,
+            Tracing::Packets,
+            Tracing::Stream,
+            Tracing::Single,
+        ] {
+            for portable in [false, true] {
+                let n = chunk.len();
+                let mut out = [Closest {
+                    t: 0.0,
+                    triangle: None,
+                }; PACKET];
+                let mut last = [None; PACKET];
+                let mut s = TraversalStats::default();
+                w.closest_packet_on(
+                    portable,
+                    chunk,
+                    tracing,
+                    &mut out[..n],
+                    &mut s,
+                    |i, lanes, tm| {
+                        let mut closer = 0;
+                        for (k, r) in chunk.iter().enumerate() {
+                            if lanes >> k & 1 == 1
+                                && let Some(h) =
+                                    intersect_triangle(&mesh, i, &Ray::new(r.origin, r.dir), tm[k])
+                            {
+                                tm[k] = h.t;
+                                last[k] = Some(i);
+                                closer |= 1 << k;
+                            }
+                        }
+                        closer
+                    },
+                );
+                if !portable
+                    && chunk[0].t_max == f32::INFINITY
+                    && chunk[0].origin == chunk[1].origin
+                {
+                    match tracing {
+                        Tracing::Packets => packet_nodes += s.nodes,
+                        Tracing::Single => single_nodes += s.nodes,
+                        _ => {}
+                    }
+                }
+                let blocked = w.any_packet_on(portable, chunk, tracing, &mut s, |i, lanes, tm| {
+                    let mut b = 0;
+                    for (k, r) in chunk.iter().enumerate() {
+                        if lanes >> k & 1 == 1
+                            && intersect_triangle(&mesh, i, &Ray::new(r.origin, r.dir), tm[k])
+                                .is_some()
+                        {
+                            b |= 1 << k;
+                        }
+                    }
+                    b
+                });
+                for (k, (c, callback_item, any)) in want.iter().enumerate() {
+                    let what = format!("{tracing:?}, portable {portable}, {:?}", chunk[k]);
+                    assert_eq!(out[k].t.to_bits(), c.t.to_bits(), "{what}");
+                    match (out[k].triangle, c.triangle) {
+                        (Some(a), Some(b)) if a.item != b.item => {
+                            assert_eq!(tris[a.item as usize], tris[b.item as usize], "{what}");
+                        }
+                        (a, b) => assert_eq!(a, b, "{what}"),
+                    }
+                    if let Some(item) = callback_item {
+                        from_callback += 1;
+                        let got = last[k].expect("the callback reported the hit");
+                        assert_eq!(tris[got as usize], tris[item.unwrap() as usize], "{what}");
+                    }
+                    assert_eq!(blocked >> k & 1 == 1, *any, "any-hit: {what}");
+                }
+            }
+        }
+    }
+    assert!(
+        from_callback > 100,
+        "{from_callback} hits from callback items"
+    );
+    assert!(
+        packet_nodes * 3 < single_nodes,
+        "packets: {packet_nodes} node visits, single rays: {single_nodes}"
+    );
+}

@@ -30,10 +30,10 @@ use std::time::Instant;
 
 /// A ray being traced by a batch query: its lanes, its answer so far (a hit; nothing for
 /// any-hit, whose walk ends at the first), and where the answer goes.
-struct Live<L: Isa, S> {
-    ray: RayLanes<L>,
-    state: S,
-    index: usize,
+pub(super) struct Live<L: Isa, S> {
+    pub(super) ray: RayLanes<L>,
+    pub(super) state: S,
+    pub(super) index: usize,
 }
 
 impl<L: Isa, S> Live<L, S> {
@@ -55,7 +55,7 @@ impl<L: Isa, S> Live<L, S> {
 /// flight are the first `n` slots, so that the loop tests no slot for a ray: once no
 /// ray is left to start, a finished slot is swapped with the last in flight.
 #[inline(always)]
-fn stream<L: Isa, S: Copy, E, A>(
+pub(super) fn stream<L: Isa, S: Copy, E, A>(
     l: L,
     rays: &[TriangleRay],
     state: S,
@@ -119,7 +119,7 @@ const COHERENCE_SAMPLES: usize = 64;
 /// A packet's rays in lanes for the leaf-box test, and each ray prepared for the block
 /// kernel (once per packet, not at every leaf).
 #[inline(always)]
-fn packet_rays<L: Isa>(
+pub(super) fn packet_rays<L: Isa>(
     l: L,
     rays: &[TriangleRay],
     near: [usize; 3],
@@ -174,7 +174,7 @@ pub const ORDER_MIN: usize = 8 * CHUNK;
 /// share one origin. Measured on the EPYC, bunny_sub2 / bunny_sub4 sorted shadow rays
 /// as packets, closest hits in Mrays/s: 1e-3: 4.0 / 3.0; 1e-2: 7.7 / 5.2; 3e-2: 9.2 /
 /// 5.3; 1e-1: 9.2 / 4.6.
-const PACKET_ORIGIN_SPREAD: f32 = 3e-2;
+pub(super) const PACKET_ORIGIN_SPREAD: f32 = 3e-2;
 
 /// Bits of a leaf reference (below the count's three) for its block's first triangle.
 const FIRST_BITS: u32 = 28;

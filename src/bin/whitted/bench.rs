@@ -1,7 +1,7 @@
 //! `whitted bench …`: timings. `bench frames` renders a slow orbit around the scene's
 //! `look_at` with the fast frame path (`whitted::render::fast`), one sample per pixel,
 //! into memory, and prints frames per second and Mrays/s. `bench` is a subcommand group
-//! so that other benchmarks (`bench rays`, a summary table) can sit beside `frames`.
+//! so that other benchmarks (`bench rays`, `bench scenes`, …) sit beside `frames`.
 
 use crate::{Failure, input_error, load};
 use clap::{Args, Subcommand, ValueEnum};
@@ -30,6 +30,9 @@ pub enum BenchCommand {
     Rays(crate::bench_rays::RaysArgs),
     /// Load speed of mesh files (generated OBJ, binary PLY and GLB by default): MB/s, triangles/s.
     Load(crate::bench_load::LoadArgs),
+    /// Every scene of a folder (and model files) by the renderer and by `--reference`:
+    /// path, render time and Mrays/s of each, one table.
+    Scenes(crate::bench_scenes::ScenesArgs),
 }
 
 #[derive(Args, Debug)]
@@ -79,6 +82,7 @@ pub fn run_bench(args: BenchArgs) -> Result<u8, Failure> {
         Some(BenchCommand::Frames(a)) => run_frames(a),
         Some(BenchCommand::Rays(a)) => crate::bench_rays::run_rays(a),
         Some(BenchCommand::Load(a)) => crate::bench_load::run_load(a),
+        Some(BenchCommand::Scenes(a)) => crate::bench_scenes::run_scenes(a),
         None => crate::bench_accel::run_table(args.table),
     }
 }

@@ -5,6 +5,7 @@ mod bench;
 mod bench_accel;
 mod bench_load;
 mod bench_rays;
+mod bench_scenes;
 mod cli;
 mod explain;
 mod farm;

@@ -5,7 +5,7 @@
 //! and it needs no ray coherence, so reflected and refracted rays run as fast as primary
 //! ones. Spheres, planes, boxes (placed by any transform) and cylinders have SIMD
 //! kernels; any other primitive is tested lane by lane with its own scalar code. Larger
-//! scenes go through the scene's accelerator, one lane at a time.
+//! scenes go through the scene's batched queries (packets and streams of the wide BVH).
 
 use crate::geometry::Shape;
 use crate::math::Vec3;
@@ -133,7 +133,7 @@ impl Cone {
 #[derive(Clone, Debug)]
 pub struct Compiled {
     pub shapes: Vec<FastShape>,
-    /// True: test every primitive (small scene); false: use the scene's accelerator.
+    /// True: test every primitive (small scene); false: the scene's batched queries.
     pub brute_force: bool,
     /// The primitives outside the accelerator (planes), tested against every ray.
     pub unbounded: Vec<u32>,

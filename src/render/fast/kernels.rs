@@ -14,6 +14,7 @@
 
 use super::compiled::{Columns, Compiled, Cone, FastShape, Placement};
 use super::{CameraFrame, N, View};
+use crate::accel::wide::Tracing;
 use crate::geometry::ShapeHit;
 use crate::math::{Color, Ray, Vec3};
 use crate::render::{MediumStack, RayStats};
@@ -385,46 +386,7 @@ fn closest<L: Lanes>(
     let mut part = [0u32; N];
     let mut uv = [(0.0, 0.0); N];
     if !job.compiled.brute_force {
-        // A large scene: the accelerator, lane by lane, with the scene's own query.
-        let mut t = [f32::INFINITY; N];
-        let mut prim = [u32::MAX; N];
-        for i in lanes_of(c.valid.bits()) {
-            let ray = ray_of(&c.o, &c.d, i);
-            let prims = &scene.primitives;
-            let mut best: Option<(u32, ShapeHit)> = None;
-            let c = scene
-                .accel()
-                .closest(&ray, f32::INFINITY, &mut stats.traversal, |k, t_max| {
-                    let hit = prims[k as usize].intersect(&ray, t_max)?;
-                    best = Some((k, hit));
-                    Some(hit.t)
-                });
-            if let Some(h) = c.triangle {
-                best = Some((h.item, ShapeHit::barycentric(c.t, h.u, h.v)));
-            }
-            let mut t_max = c.t;
-            for &k in &job.compiled.unbounded {
-                stats.traversal.primitive_tests += 1;
-                if let Some(hit) = prims[k as usize].intersect(&ray, t_max) {
-                    t_max = hit.t;
-                    best = Some((k, hit));
-                }
-            }
-            if let Some((k, hit)) = best {
-                t[i] = hit.t;
-                prim[i] = k;
-                part[i] = hit.part;
-                uv[i] = (hit.u, hit.v);
-            }
-        }
-        let t = L::from_array(t);
-        return Hits {
-            t,
-            prim,
-            part,
-            uv,
-            mask: t.lt(inf) & c.valid,
-        };
+        return closest_in_scene(job, c, stats);
     }
     let (o, d) = (c.o, c.d);
     let a = d.dot(d);
@@ -530,14 +492,7 @@ fn occluded<L: Lanes>(
     let scene = job.scene;
     let inf = L::splat(f32::INFINITY);
     if !job.compiled.brute_force {
-        let tm = t_max.to_array();
-        let mut bits = 0u32;
-        for i in lanes_of(active.bits()) {
-            if scene.occluded(&ray_of(&o, &d, i), tm[i], &mut stats.traversal) {
-                bits |= 1 << i;
-            }
-        }
-        return L::Mask::from_bits(bits);
+        return occluded_in_scene(job, o, d, t_max, active, stats);
     }
     let a = d.dot(d);
     let mut blocked = L::Mask::from_bits(0);
@@ -591,6 +546,85 @@ fn occluded<L: Lanes>(
     }
     blocked
 }
+
+/// The closest hits of a chunk of a large scene: its rays side by side through the
+/// scene's batched query ([`Scene::intersect_packet`]), a coherent packet through the
+/// wide BVH where they allow (primary rays, mirror rays off a flat surface), else a
+/// stream.
+#[inline(always)]
+fn closest_in_scene<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats) -> Hits<L> {
+    let mut rays = [Ray::new(Vec3::ZERO, Vec3::ZERO); N];
+    let mut lane = [0usize; N];
+    let mut n = 0;
+    for i in lanes_of(c.valid.bits()) {
+        rays[n] = ray_of(&c.o, &c.d, i);
+        lane[n] = i;
+        n += 1;
+    }
+    let mut found = [None; N];
+    job.scene.intersect_packet(
+        &rays[..n],
+        &[f32::INFINITY; N][..n],
+        Tracing::Auto,
+        &mut found[..n],
+        &mut stats.traversal,
+    );
+    let mut t = [f32::INFINITY; N];
+    let mut prim = [u32::MAX; N];
+    let mut part = [0u32; N];
+    let mut uv = [(0.0, 0.0); N];
+    for (&i, f) in lane.iter().zip(&found).take(n) {
+        if let Some((k, hit)) = *f {
+            t[i] = hit.t;
+            prim[i] = k;
+            part[i] = hit.part;
+            uv[i] = (hit.u, hit.v);
+        }
+    }
+    let t = L::from_array(t);
+    Hits {
+        t,
+        prim,
+        part,
+        uv,
+        mask: t.lt(L::splat(f32::INFINITY)) & c.valid,
+    }
+}
+
+/// Which `active` lanes of a large scene are blocked before `t_max`: the rays side by
+/// side through [`Scene::occluded_packet`] (shadow rays from neighbouring points to one
+/// light go as a packet where they are coherent).
+#[inline(always)]
+fn occluded_in_scene<L: Lanes>(
+    job: &StripJob,
+    o: V3<L>,
+    d: V3<L>,
+    t_max: L,
+    active: L::Mask,
+    stats: &mut RayStats,
+) -> L::Mask {
+    let tm = t_max.to_array();
+    let mut rays = [Ray::new(Vec3::ZERO, Vec3::ZERO); N];
+    let mut ends = [0.0f32; N];
+    let mut lane = [0usize; N];
+    let mut n = 0;
+    for i in lanes_of(active.bits()) {
+        rays[n] = ray_of(&o, &d, i);
+        ends[n] = tm[i];
+        lane[n] = i;
+        n += 1;
+    }
+    let b = job
+        .scene
+        .occluded_packet(&rays[..n], &ends[..n], Tracing::Auto, &mut stats.traversal);
+    let mut bits = 0u32;
+    for (j, &i) in lane.iter().enumerate().take(n) {
+        bits |= (b >> j & 1) << i;
+    }
+    L::Mask::from_bits(bits)
+}
+
+const _: () = assert!(N == crate::accel::wide::PACKET, "a chunk is one packet");
 
 // ---- surfaces and materials ----
 

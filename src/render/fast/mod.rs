@@ -12,7 +12,9 @@
 //!   blocked; shading runs in lanes, once per distinct primitive and material of a chunk.
 //! - **Brute force for small scenes** ([`compiled`]): up to a few dozen primitives are all
 //!   tested against each packet, which needs no coherence; larger scenes go through the
-//!   scene's accelerator lane by lane.
+//!   scene's batched queries (`Scene::intersect_packet`, `occluded_packet`): the wide
+//!   BVH's coherent packets for camera rays and shadow rays of neighbouring points, its
+//!   streams for scattered rays, the kernels `whitted bench rays` measures.
 //! - **AVX-512 or AVX2 by runtime detection**, a portable fallback elsewhere: the kernels
 //!   are generic over [`crate::simd::Lanes16`] and run through [`crate::simd::Cpu::run`].
 //!
