@@ -118,7 +118,7 @@ fn lecture_scene_matches_at_a_wider_size() {
     );
 }
 
-/// More primitives than brute force takes: the accelerator path, lane by lane.
+/// More primitives than brute force takes: the wide BVH's packets and streams.
 #[test]
 fn large_scene_goes_through_the_accelerator_and_matches() {
     let mut desc = load("lecture.toml");

@@ -736,41 +736,54 @@ fn surface_of<L: Lanes>(
             let n = V3::select(is_side, radial, V3::select(is_top, ax, -ax));
             merge(s, m, point, n, point);
         }
-        FastShape::Scalar => {
-            let mut p = s.point.to_arrays();
-            let mut n = s.normal.to_arrays();
-            let mut sn = s.shading_normal.to_arrays();
-            let mut pp = s.pattern_point.to_arrays();
-            let mut sp = s.shadow_point.to_arrays();
-            let mut tint = s.tint.to_arrays();
-            let prim = &job.scene.primitives[k as usize];
-            let ta = t.to_array();
-            for i in lanes_of(m.bits()) {
-                let hit = ShapeHit {
-                    t: ta[i],
-                    u: hits.uv[i].0,
-                    v: hits.uv[i].1,
-                    part: hits.part[i],
-                };
-                let si = prim.interaction(&ray_of(&o, &d, i), &hit, k);
-                for a in 0..3 {
-                    p[a][i] = si.point[a];
-                    n[a][i] = si.normal[a];
-                    sn[a][i] = si.shading_normal[a];
-                    pp[a][i] = si.pattern_point[a];
-                    sp[a][i] = si.shadow_point[a];
-                    tint[a][i] = si.color[a];
-                }
-                s.uv[i] = si.uv;
-            }
-            s.point = V3::from_arrays(&p);
-            s.normal = V3::from_arrays(&n);
-            s.shading_normal = V3::from_arrays(&sn);
-            s.pattern_point = V3::from_arrays(&pp);
-            s.shadow_point = V3::from_arrays(&sp);
-            s.tint = V3::from_arrays(&tint);
-        }
+        FastShape::Scalar => scalar_surfaces(job, c, hits, m, s),
     }
+}
+
+/// Surface data of the lanes in `m` by each lane's primitive's own scalar code
+/// (`Primitive::interaction`): the shapes without a SIMD surface kernel, and every hit of
+/// a large scene in one pass (its triangles are mostly one to a lane).
+#[inline(always)]
+fn scalar_surfaces<L: Lanes>(
+    job: &StripJob,
+    c: &Chunk<L>,
+    hits: &Hits<L>,
+    m: L::Mask,
+    s: &mut Surfaces<L>,
+) {
+    let (o, d, t) = (c.o, c.d, hits.t);
+    let mut p = s.point.to_arrays();
+    let mut n = s.normal.to_arrays();
+    let mut sn = s.shading_normal.to_arrays();
+    let mut pp = s.pattern_point.to_arrays();
+    let mut sp = s.shadow_point.to_arrays();
+    let mut tint = s.tint.to_arrays();
+    let ta = t.to_array();
+    for i in lanes_of(m.bits()) {
+        let k = hits.prim[i];
+        let hit = ShapeHit {
+            t: ta[i],
+            u: hits.uv[i].0,
+            v: hits.uv[i].1,
+            part: hits.part[i],
+        };
+        let si = job.scene.primitives[k as usize].interaction(&ray_of(&o, &d, i), &hit, k);
+        for a in 0..3 {
+            p[a][i] = si.point[a];
+            n[a][i] = si.normal[a];
+            sn[a][i] = si.shading_normal[a];
+            pp[a][i] = si.pattern_point[a];
+            sp[a][i] = si.shadow_point[a];
+            tint[a][i] = si.color[a];
+        }
+        s.uv[i] = si.uv;
+    }
+    s.point = V3::from_arrays(&p);
+    s.normal = V3::from_arrays(&n);
+    s.shading_normal = V3::from_arrays(&sn);
+    s.pattern_point = V3::from_arrays(&pp);
+    s.shadow_point = V3::from_arrays(&sp);
+    s.tint = V3::from_arrays(&tint);
 }
 
 /// `Pattern::color_at` at `p` with normal `n`.
@@ -918,22 +931,45 @@ fn trace_chunk<L: Lanes>(
     };
     let shaded = job.view == View::Shaded;
     let mut todo = hits.mask.bits();
-    while todo != 0 {
-        let k = hits.prim[todo.trailing_zeros() as usize];
-        // Branch-free over all lanes, so the compiler makes it one vector compare.
-        let mut bits = 0u32;
-        for i in 0..N {
-            bits |= ((hits.prim[i] == k) as u32) << i;
+    if !job.compiled.brute_force {
+        // A large scene: every surface lane by lane in one pass, then the materials once
+        // per distinct material (a mesh's lanes are mostly as many triangles).
+        scalar_surfaces(job, c, &hits, hits.mask, &mut s);
+        let material = hits.prim.map(|k| {
+            scene
+                .primitives
+                .get(k as usize)
+                .map_or(u32::MAX, |p| p.material)
+        });
+        while shaded && todo != 0 {
+            let k = material[todo.trailing_zeros() as usize];
+            let mut bits = 0u32;
+            for (i, &mi) in material.iter().enumerate() {
+                bits |= ((mi == k) as u32) << i;
+            }
+            bits &= todo;
+            todo &= !bits;
+            let m = L::Mask::from_bits(bits);
+            merge_material(m, &scene.materials[k as usize], &s, &mut mat);
         }
-        bits &= todo;
-        todo &= !bits;
-        let m = L::Mask::from_bits(bits);
-        surface_of(job, c, &hits, k, m, &mut s);
-        if shaded {
-            // Once per primitive (not per distinct material): the masks are disjoint, so
-            // a material shared by two primitives just merges twice.
-            let material = scene.primitives[k as usize].material;
-            merge_material(m, &scene.materials[material as usize], &s, &mut mat);
+    } else {
+        while todo != 0 {
+            let k = hits.prim[todo.trailing_zeros() as usize];
+            // Branch-free over all lanes, so the compiler makes it one vector compare.
+            let mut bits = 0u32;
+            for i in 0..N {
+                bits |= ((hits.prim[i] == k) as u32) << i;
+            }
+            bits &= todo;
+            todo &= !bits;
+            let m = L::Mask::from_bits(bits);
+            surface_of(job, c, &hits, k, m, &mut s);
+            if shaded {
+                // Once per primitive (not per distinct material): the masks are disjoint, so
+                // a material shared by two primitives just merges twice.
+                let material = scene.primitives[k as usize].material;
+                merge_material(m, &scene.materials[material as usize], &s, &mut mat);
+            }
         }
     }
 
