@@ -34,6 +34,56 @@ pub(crate) struct Node<V> {
 /// most [`super::sah::MAX_DEPTH`] levels deep.
 const STACK: usize = super::sah::MAX_DEPTH + 2;
 
+/// `impl Accelerator for $ty` where `$ty` holds a [`Tree`] in its field `tree` and is
+/// built by `$ty::build(bounds)`: the queries are the tree's walks.
+macro_rules! tree_accelerator {
+    ($ty:ty, $kind:expr) => {
+        impl $crate::accel::Accelerator for $ty {
+            const KIND: $crate::accel::AccelKind = $kind;
+
+            fn build_over(
+                bounds: &[$crate::math::Aabb],
+                _: &[Option<$crate::accel::BlockTriangle>],
+            ) -> Self {
+                Self::build(bounds)
+            }
+
+            #[inline]
+            fn closest<F>(
+                &self,
+                ray: &$crate::math::Ray,
+                t_max: f32,
+                stats: &mut $crate::accel::TraversalStats,
+                test: F,
+            ) -> $crate::accel::Closest
+            where
+                F: FnMut(u32, f32) -> Option<f32>,
+            {
+                $crate::accel::Closest::of_callback(self.tree.closest(ray, t_max, stats, test))
+            }
+
+            fn memory_bytes(&self) -> usize {
+                self.tree.memory_bytes()
+            }
+
+            #[inline]
+            fn any<F>(
+                &self,
+                ray: &$crate::math::Ray,
+                t_max: f32,
+                stats: &mut $crate::accel::TraversalStats,
+                test: F,
+            ) -> bool
+            where
+                F: FnMut(u32, f32) -> bool,
+            {
+                self.tree.any(ray, t_max, stats, test)
+            }
+        }
+    };
+}
+pub(super) use tree_accelerator;
+
 /// A binary hierarchy: node 0 is the root (no nodes when there are no items); leaves are
 /// never empty.
 #[derive(Clone, Debug)]

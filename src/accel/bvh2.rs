@@ -9,9 +9,9 @@
 //! | leaf size | ≤ 4 items | the SAH decides below that (items count one test each) |
 //! | node | 32 bytes | padded box, then two children or a range of items |
 
-use super::binary::{Node, Tree, Volume};
+use super::AccelKind;
+use super::binary::{Node, Tree, Volume, tree_accelerator};
 use super::sah::{self, BNode};
-use super::{AccelKind, Accelerator, BlockTriangle, Closest, TraversalStats};
 use crate::math::{Aabb, Ray, Vec3};
 
 const MAX_LEAF: usize = 4;
@@ -81,33 +81,7 @@ impl Bvh2 {
     }
 }
 
-impl Accelerator for Bvh2 {
-    const KIND: AccelKind = AccelKind::Bvh2;
-
-    fn build_over(bounds: &[Aabb], _: &[Option<BlockTriangle>]) -> Self {
-        Self::build(bounds)
-    }
-
-    #[inline]
-    fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
-    where
-        F: FnMut(u32, f32) -> Option<f32>,
-    {
-        Closest::of_callback(self.tree.closest(ray, t_max, stats, test))
-    }
-
-    fn memory_bytes(&self) -> usize {
-        self.tree.memory_bytes()
-    }
-
-    #[inline]
-    fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
-    where
-        F: FnMut(u32, f32) -> bool,
-    {
-        self.tree.any(ray, t_max, stats, test)
-    }
-}
+tree_accelerator!(Bvh2, AccelKind::Bvh2);
 
 /// A node over box `b` (padded, so that rounding in the slab test cannot lose a surface
 /// lying on a face).

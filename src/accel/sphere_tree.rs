@@ -11,9 +11,9 @@
 //! | order | nearer child (by sphere entry) first | closest-hit prunes children beyond the best hit |
 //! | walk | `binary.rs`, shared with `bvh2` | a stack of 73 entries, enough for any median-split tree |
 
-use super::binary::{Node, Tree, Volume};
+use super::AccelKind;
+use super::binary::{Node, Tree, Volume, tree_accelerator};
 use super::spheres::{BoundingSphere, SphereRay};
-use super::{AccelKind, Accelerator, BlockTriangle, Closest, TraversalStats};
 use crate::math::{Aabb, Ray, Vec3};
 
 const _: () = assert!(std::mem::size_of::<Node<BoundingSphere>>() == 24);
@@ -62,33 +62,7 @@ impl SphereTree {
     }
 }
 
-impl Accelerator for SphereTree {
-    const KIND: AccelKind = AccelKind::SphereTree;
-
-    fn build_over(bounds: &[Aabb], _: &[Option<BlockTriangle>]) -> Self {
-        Self::build(bounds)
-    }
-
-    #[inline]
-    fn closest<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> Closest
-    where
-        F: FnMut(u32, f32) -> Option<f32>,
-    {
-        Closest::of_callback(self.tree.closest(ray, t_max, stats, test))
-    }
-
-    fn memory_bytes(&self) -> usize {
-        self.tree.memory_bytes()
-    }
-
-    #[inline]
-    fn any<F>(&self, ray: &Ray, t_max: f32, stats: &mut TraversalStats, test: F) -> bool
-    where
-        F: FnMut(u32, f32) -> bool,
-    {
-        self.tree.any(ray, t_max, stats, test)
-    }
-}
+tree_accelerator!(SphereTree, AccelKind::SphereTree);
 
 /// Fills node `index` for `items` (the part of the global item array that starts at
 /// `offset`), recursing into two children split at the median.
@@ -136,6 +110,7 @@ fn split(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accel::{Accelerator, TraversalStats};
 
     /// Unit boxes centred at x = 0, 10, 20, …: a row the median split halves.
     fn row(n: usize) -> Vec<Aabb> {

@@ -526,24 +526,10 @@ fn label(v: f32) -> String {
     }
 }
 
-/// 3×5 glyphs, one row per byte (bit 2 is the left column).
+/// The legend's glyph of `c` (the 3×5 font, [`crate::sampling::font`]); blank for a
+/// character the font lacks.
 fn glyph(c: char) -> [u8; 5] {
-    match c {
-        '0' => [7, 5, 5, 5, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '5' => [7, 4, 7, 1, 7],
-        '6' => [7, 4, 7, 5, 7],
-        '7' => [7, 1, 1, 1, 1],
-        '8' => [7, 5, 7, 5, 7],
-        '9' => [7, 5, 7, 1, 7],
-        '.' => [0, 0, 0, 0, 2],
-        '-' => [0, 0, 7, 0, 0],
-        'e' => [0, 7, 7, 4, 7],
-        _ => [0; 5],
-    }
+    crate::sampling::font::glyph(c).unwrap_or([0; 5])
 }
 
 /// A black strip `LEGEND_ROWS` tall and `width` wide to draw the legend into.

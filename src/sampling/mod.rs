@@ -1,11 +1,13 @@
 //! Stage 1 — sampling vocabulary, below the camera and the scene: where samples go in a
 //! pixel ([`sampler`]), how they are weighted into pixels ([`filter`]), the image they
-//! accumulate into ([`film`]), the adaptive sampler's settings ([`adaptive`]) and the
-//! warps from the unit square ([`warp`]).
+//! accumulate into ([`film`]), the adaptive sampler's settings ([`adaptive`]), the
+//! warps from the unit square ([`warp`]) and the pixel font that labels images
+//! ([`font`]).
 
 pub mod adaptive;
 pub mod film;
 pub mod filter;
+pub mod font;
 pub mod sampler;
 pub mod warp;
 
