@@ -420,3 +420,46 @@ fn wavefront_progress_counts_pixels_by_strips() {
     let seen = seen.into_inner().unwrap();
     assert_eq!(seen, vec![(320, 800), (640, 800), (800, 800)]);
 }
+
+/// A glass box standing flush on a checkered floor.
+const FLUSH: &str = r#"
+[render]
+max_depth = 6
+[camera]
+position = [0.0, 2.0, -5.0]
+look_at = [0.0, 0.5, 0.0]
+fov = 40
+[materials.glass]
+color = [1.0, 1.0, 1.0]
+ambient = 0.0
+diffuse = 0.0
+specular = 0.5
+reflection = 0.05
+transmission = 0.9
+ior = 1.5
+[[lights]]
+type = "point"
+position = [-4.0, 7.0, -5.0]
+color = [1, 1, 1]
+[[objects]]
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+material = { pattern = { type = "checker", colors = [[0.95, 0.95, 0.95], [0.1, 0.3, 0.6]], size = 0.5 }, specular = 0.0 }
+[[objects]]
+type = "box"
+min = [-1.0, 0.0, -0.5]
+max = [1.0, 1.0, 0.5]
+material = "glass"
+"#;
+
+/// Coincident surfaces: where the closest hit is the glass and the floor lies within
+/// `COINCIDENT` of it, both renderers take the floor (`Scene::intersect`'s rule). Without
+/// the rule in the wavefront, 2,384 of 320×180 pixels of this scene differed, by up to 0.085.
+#[test]
+fn glass_flush_on_the_floor_resolves_as_the_reference() {
+    let desc = parse_scene(FLUSH, Path::new("flush.toml")).expect("scene parses");
+    for lanes in ALL_LANES {
+        check("glass box flush on the floor", &desc, 160, 90, lanes);
+    }
+}

@@ -558,9 +558,7 @@ impl Scene {
     }
 
     /// An opaque surface within [`COINCIDENT`] × the scene's scale of the transparent hit
-    /// `hit` of `ray`: the closest opaque one of the stretch, looked for forwards and then
-    /// backwards (the wide BVH tests mesh triangles in blocks, whatever their material,
-    /// so a transparent triangle of a block can hide one side of the stretch).
+    /// `hit` of `ray` ([`Scene::coincident_hit`]), as a surface.
     #[cold]
     fn opaque_beside(
         &self,
@@ -569,8 +567,43 @@ impl Scene {
         t_max: f32,
         stats: &mut TraversalStats,
     ) -> Option<SurfaceInteraction> {
+        let (i, h) = self.opaque_near(ray, hit.t, t_max, stats)?;
+        Some(self.interaction_of(ray, i, &h))
+    }
+
+    /// The rule of [`Scene::intersect`] for coincident surfaces, for a caller that found
+    /// the closest hit itself (the wavefront): when that hit, at `t` along `ray`, is on
+    /// the transparent primitive `prim`, the opaque primitive and its hit (`t` along
+    /// `ray`) that take its place; `None` when `prim` is opaque or nothing opaque is near.
+    #[inline]
+    pub fn coincident_hit(
+        &self,
+        ray: &Ray,
+        prim: u32,
+        t: f32,
+        t_max: f32,
+        stats: &mut TraversalStats,
+    ) -> Option<(u32, crate::geometry::ShapeHit)> {
+        if !self.is_transparent(prim) {
+            return None;
+        }
+        self.opaque_near(ray, t, t_max, stats)
+    }
+
+    /// The closest opaque surface of the stretch `t ± COINCIDENT × scale` of `ray`, looked
+    /// for forwards and then backwards (the wide BVH tests mesh triangles in blocks,
+    /// whatever their material, so a transparent triangle of a block can hide one side of
+    /// the stretch); its hit's `t` is along `ray`.
+    #[cold]
+    fn opaque_near(
+        &self,
+        ray: &Ray,
+        t: f32,
+        t_max: f32,
+        stats: &mut TraversalStats,
+    ) -> Option<(u32, crate::geometry::ShapeHit)> {
         let d = COINCIDENT * self.spawn_scale / ray.dir.length();
-        let (start, end) = ((hit.t - d).max(0.0), (hit.t + d).min(t_max));
+        let (start, end) = ((t - d).max(0.0), (t + d).min(t_max));
         if !(d.is_finite() && end > start) {
             return None;
         }
@@ -579,21 +612,24 @@ impl Scene {
             origin: ray.at(start),
             ..*ray
         };
-        if let Some(h) = self.nearest(&forward, end - start, stats, opaque)
-            && opaque(h.primitive)
+        if let Some((i, h)) = self.nearest_hit(&forward, end - start, stats, opaque)
+            && opaque(i)
         {
-            return Some(SurfaceInteraction {
-                t: start + h.t,
-                ..h
-            });
+            return Some((
+                i,
+                crate::geometry::ShapeHit {
+                    t: start + h.t,
+                    ..h
+                },
+            ));
         }
         let backward = Ray {
             origin: ray.at(end),
             dir: -ray.dir,
             time: ray.time,
         };
-        let h = self.nearest(&backward, end - start, stats, opaque)?;
-        opaque(h.primitive).then_some(SurfaceInteraction { t: end - h.t, ..h })
+        let (i, h) = self.nearest_hit(&backward, end - start, stats, opaque)?;
+        opaque(i).then_some((i, crate::geometry::ShapeHit { t: end - h.t, ..h }))
     }
 
     /// The closest hit among the items `keep` accepts (triangles the wide BVH tests in
@@ -607,6 +643,19 @@ impl Scene {
         stats: &mut TraversalStats,
         keep: impl Fn(u32) -> bool,
     ) -> Option<SurfaceInteraction> {
+        let (i, hit) = self.nearest_hit(ray, t_max, stats, keep)?;
+        Some(self.interaction_of(ray, i, &hit))
+    }
+
+    /// [`Scene::nearest`]'s primitive and shape hit, before the surface is made.
+    #[inline]
+    fn nearest_hit(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        stats: &mut TraversalStats,
+        keep: impl Fn(u32) -> bool,
+    ) -> Option<(u32, crate::geometry::ShapeHit)> {
         let mut best = None;
         let prims = &self.primitives;
         let c = if self.moving.is_empty() {
@@ -659,6 +708,19 @@ impl Scene {
         if !ray.is_finite() {
             return None;
         }
+        Some((i, hit))
+    }
+
+    /// The surface of primitive `i` at `hit` along `ray` (a moving item in its placement
+    /// at the ray's time).
+    #[inline]
+    fn interaction_of(
+        &self,
+        ray: &Ray,
+        i: u32,
+        hit: &crate::geometry::ShapeHit,
+    ) -> SurfaceInteraction {
+        let prims = &self.primitives;
         let k = i as usize;
         if (self.moving_start..self.items).contains(&k) {
             // The closest hit is a moving item: its placement at the ray's time, once.
@@ -667,10 +729,10 @@ impl Scene {
                 .motion
                 .transform_at(ray.time, prims[k].transform.as_deref());
             if let Some(tf) = tf {
-                return Some(prims[k].interaction_with(ray, &hit, i, Some(&tf)));
+                return prims[k].interaction_with(ray, hit, i, Some(&tf));
             }
         }
-        Some(prims[k].interaction(ray, &hit, i))
+        prims[k].interaction(ray, hit, i)
     }
 
     /// Moving item `i` at the ray's time: its shutter bounds first (cheap, and not every

@@ -142,6 +142,9 @@ pub struct Compiled {
     /// Per light (the scene's order), per primitive: the reversed cone of shadow rays to
     /// that light that can be blocked by the primitive (`None`: always test).
     pub light_cones: Vec<Vec<Option<Cone>>>,
+    /// Whether any material is transparent: only then can a closest hit give way to a
+    /// coincident opaque surface (`Scene::coincident_hit`).
+    pub transparent: bool,
     /// Why the kernels cannot render this scene (a feature they do not model), if so:
     /// [`super::FastRenderer`] then renders its frames with the scalar renderer.
     pub unsupported: Option<&'static str>,
@@ -208,6 +211,10 @@ impl Compiled {
             unbounded,
             balls,
             light_cones,
+            transparent: scene
+                .materials
+                .iter()
+                .any(crate::shading::Material::is_transparent),
             unsupported: unsupported(scene),
         }
     }

@@ -477,6 +477,35 @@ fn closest<L: Lanes>(
     }
 }
 
+/// `Scene::intersect`'s rule for coincident surfaces: a lane whose closest hit is on a
+/// transparent primitive takes an opaque surface within [`crate::scene::COINCIDENT`] of it
+/// instead (a glass box flush on a floor), so both renderers resolve it alike.
+#[inline(always)]
+fn coincident<L: Lanes>(job: &StripJob, c: &Chunk<L>, hits: &mut Hits<L>, stats: &mut RayStats) {
+    let mut t = hits.t.to_array();
+    let mut moved = false;
+    for i in lanes_of(hits.mask.bits()) {
+        let ray = ray_of(&c.o, &c.d, i);
+        let near = job.scene.coincident_hit(
+            &ray,
+            hits.prim[i],
+            t[i],
+            f32::INFINITY,
+            &mut stats.traversal,
+        );
+        if let Some((k, h)) = near {
+            t[i] = h.t;
+            hits.prim[i] = k;
+            hits.part[i] = h.part;
+            hits.uv[i] = (h.u, h.v);
+            moved = true;
+        }
+    }
+    if moved {
+        hits.t = L::from_array(t);
+    }
+}
+
 /// Which `active` lanes are blocked before `t_max` (`Scene::occluded`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -894,7 +923,10 @@ fn trace_chunk<L: Lanes>(
     let set = depth == 0;
     // Primary rays from the eye (a pinhole) share it: cull by its cones.
     let cones = shared_apex.then_some(job.eye_cones);
-    let hits = closest(job, c, cones, stats);
+    let mut hits = closest(job, c, cones, stats);
+    if job.compiled.transparent {
+        coincident(job, c, &mut hits, stats);
+    }
     let miss = c.valid.and_not(hits.mask);
     if miss.any() {
         let bg = match job.view {
