@@ -109,41 +109,12 @@ impl Scene {
             }
             out[k] = match best[k] {
                 Some(_) if !ray.is_finite() => None,
-                Some((i, hit)) if self.is_transparent(i) => {
-                    Some(self.coincident_opaque(ray, i, hit, t_max[k], stats))
-                }
+                Some((i, hit)) if self.is_transparent(i) => Some(
+                    self.coincident_hit(ray, i, hit.t, t_max[k], stats)
+                        .unwrap_or((i, hit)),
+                ),
                 b => b,
             };
-        }
-    }
-
-    /// The hit [`Scene::intersect`] makes of the transparent hit `(i, hit)` of `ray`: the
-    /// opaque surface it finds beside it (its hit along `ray`), if any.
-    #[cold]
-    fn coincident_opaque(
-        &self,
-        ray: &Ray,
-        i: u32,
-        hit: ShapeHit,
-        t_max: f32,
-        stats: &mut TraversalStats,
-    ) -> (u32, ShapeHit) {
-        let Some(si) = self.intersect(ray, t_max, stats) else {
-            return (i, hit);
-        };
-        let j = si.primitive;
-        if j == i {
-            return (i, hit);
-        }
-        let k = j as usize;
-        let again = if (self.moving_start..self.items).contains(&k) {
-            self.intersect_moving(k, ray, f32::INFINITY)
-        } else {
-            self.primitives[k].intersect(ray, f32::INFINITY)
-        };
-        match again {
-            Some(h) => (j, h),
-            None => (i, hit),
         }
     }
 

@@ -924,7 +924,9 @@ fn trace_chunk<L: Lanes>(
     // Primary rays from the eye (a pinhole) share it: cull by its cones.
     let cones = shared_apex.then_some(job.eye_cones);
     let mut hits = closest(job, c, cones, stats);
-    if job.compiled.transparent {
+    // Brute force needs the rule here; the accelerator's packets apply it themselves
+    // (`Scene::intersect_packet`).
+    if job.compiled.transparent && job.compiled.brute_force {
         coincident(job, c, &mut hits, stats);
     }
     let miss = c.valid.and_not(hits.mask);
