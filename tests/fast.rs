@@ -463,3 +463,153 @@ fn glass_flush_on_the_floor_resolves_as_the_reference() {
         check("glass box flush on the floor", &desc, 160, 90, lanes);
     }
 }
+
+// ---- every feature on the wavefront ----
+//
+// Each test renders a scene that uses one feature through `render` twice, on the
+// wavefront and with `reference`, and holds them to the same `TOLERANCE` as above (the
+// wavefront sums a pixel's ray tree in another order, a few ulps of its radiance, and
+// 1e-3 leaves room for the rare pixel whose hit or shadow decision those ulps tip, at
+// most 0.2 % of the pixels) and to the same ray counts by kind. Where the feature's
+// arithmetic is the reference's own code called lane by lane (light samples, Fresnel,
+// Beer–Lambert, transparent shadows, moving objects), the rays are the same bits.
+
+/// `desc` at `width`×`height` and `samples` a pixel, through both paths: they must agree.
+fn wavefront_agrees(
+    name: &str,
+    mut desc: SceneDesc,
+    (width, height): (u32, u32),
+    samples: u32,
+) -> (RenderOutput, RenderOutput) {
+    desc.render.width = width;
+    desc.render.height = height;
+    desc.render.samples = samples;
+    let scene = Scene::build(desc).expect("scene builds");
+    assert_eq!(whitted::render::fast::why_not(&scene), None, "{name}");
+    let fast = render(&scene, &RenderOptions::default());
+    let reference = render(&scene, &REFERENCE);
+    assert_eq!(fast.path, RenderPath::Wavefront, "{name}");
+    let (bad, worst) = compare(&reference.image, &fast.image);
+    assert!(
+        bad <= (width * height) as usize / 500,
+        "{name}: {bad} pixels differ by more than {TOLERANCE} (worst {worst})"
+    );
+    assert_eq!(
+        rays_only(fast.stats),
+        rays_only(reference.stats),
+        "{name}: ray counts (primary, shadow, reflected, refracted)"
+    );
+    (fast, reference)
+}
+
+/// The mean of an image's channels, to see that a feature changed the picture.
+fn mean(image: &Image) -> f32 {
+    let sum: f32 = image.pixels.iter().map(|p| p.x + p.y + p.z).sum();
+    sum / (3 * image.pixels.len()) as f32
+}
+
+#[test]
+fn emission_on_the_wavefront_matches() {
+    let mut desc = load("lecture.toml");
+    let before = {
+        let (fast, _) = wavefront_agrees("lecture", desc.clone(), (64, 36), 1);
+        mean(&fast.image)
+    };
+    for m in &mut desc.materials {
+        m.emission = Color::new(0.3, 0.1, 0.0);
+    }
+    let (fast, _) = wavefront_agrees("emissive lecture", desc, (64, 36), 1);
+    assert!(mean(&fast.image) > before + 0.05, "emission adds light");
+}
+
+#[test]
+fn fresnel_absorption_and_transparent_shadows_match() {
+    // Exact Fresnel and Schlick's, absorbing glass, transparent shadows (the scene's own).
+    let desc = load("fresnel_glass.toml");
+    wavefront_agrees("fresnel_glass", desc.clone(), (96, 54), 2);
+    // Opaque shadows, and every Fresnel material as Schlick's.
+    let mut opaque = desc.clone();
+    opaque.render.transparent_shadows = false;
+    for m in &mut opaque.materials {
+        if m.fresnel != whitted::shading::FresnelMode::Off {
+            m.fresnel = whitted::shading::FresnelMode::Schlick;
+        }
+    }
+    wavefront_agrees(
+        "fresnel_glass, Schlick, opaque shadows",
+        opaque,
+        (96, 54),
+        1,
+    );
+    // Nested glass with transparent shadows.
+    let mut glass = load("glass.toml");
+    glass.render.transparent_shadows = true;
+    wavefront_agrees("glass, transparent shadows", glass, (96, 54), 1);
+}
+
+#[test]
+fn spot_directional_and_area_lights_match() {
+    // Three area lights (16 samples each), a spot and a directional light.
+    let desc = load("soft_lights.toml");
+    wavefront_agrees("soft_lights", desc.clone(), (96, 54), 1);
+    // The area lights seen by camera and mirror rays.
+    let mut seen = desc;
+    for l in &mut seen.extended_lights {
+        if let whitted::shading::ExtendedLight::Area(a) = l {
+            a.visible = true;
+        }
+    }
+    wavefront_agrees("soft_lights, visible", seen, (96, 54), 2);
+}
+
+#[test]
+fn filters_match_and_regions_merge_exactly() {
+    use whitted::sampling::{Filter, FilterKind};
+    // Mitchell of radius 2 over Sobol samples (the scene's own), and a Gaussian.
+    let desc = load("antialiasing.toml");
+    wavefront_agrees("antialiasing", desc.clone(), (80, 45), 4);
+    let mut gauss = load("lecture.toml");
+    gauss.render.filter = Filter::new(FilterKind::Gaussian, 1.5);
+    let (whole, _) = wavefront_agrees("lecture, gaussian", gauss.clone(), (70, 41), 2);
+    // A region is the whole image's pixels bit for bit: the splats from outside it that
+    // land inside are traced too.
+    gauss.render.width = 70;
+    gauss.render.height = 41;
+    gauss.render.samples = 2;
+    let scene = Scene::build(gauss).expect("scene builds");
+    let region = (13, 9, 50, 30);
+    let part = whitted::render::render_region(&scene, &RenderOptions::default(), region);
+    assert_eq!(part.path, RenderPath::Wavefront);
+    for y in 0..21 {
+        for x in 0..37 {
+            let (a, b) = (part.image.get(x, y), whole.image.get(x + 13, y + 9));
+            assert_eq!(
+                a.to_array().map(f32::to_bits),
+                b.to_array().map(f32::to_bits)
+            );
+        }
+    }
+}
+
+#[test]
+fn adaptive_sampling_matches_with_the_box_and_a_filter() {
+    let desc = load("adaptive.toml");
+    let (fast, reference) = wavefront_agrees("adaptive", desc.clone(), (64, 36), 1);
+    let (a, b) = (
+        fast.adaptive.expect("counts"),
+        reference.adaptive.expect("counts"),
+    );
+    assert_eq!(a, b, "the same squares subdivided");
+    assert!(a.traced < a.uniform, "adaptivity saves rays");
+    let mut tent = desc;
+    tent.render.filter = whitted::sampling::Filter::new(whitted::sampling::FilterKind::Tent, 1.0);
+    let (fast, reference) = wavefront_agrees("adaptive, tent", tent, (64, 36), 1);
+    assert_eq!(fast.adaptive, reference.adaptive);
+}
+
+#[test]
+fn moving_objects_and_a_moving_camera_match() {
+    // Translating and keyframed objects (the scene's own), and a camera that moves.
+    wavefront_agrees("motion_blur", load("motion_blur.toml"), (64, 36), 4);
+    wavefront_agrees("camera_motion", load("camera_motion.toml"), (64, 36), 4);
+}

@@ -352,7 +352,12 @@ impl<'a> Whitted<'a> {
     /// opaque shadows, the product of the crossed surfaces' `k_t` and of Beer–Lambert
     /// inside them with `transparent_shadows`).
     #[inline]
-    fn shadow(&self, shadow: &Ray, distance: f32, stats: &mut RayStats) -> Option<Color> {
+    pub(crate) fn shadow(
+        &self,
+        shadow: &Ray,
+        distance: f32,
+        stats: &mut RayStats,
+    ) -> Option<Color> {
         let scene = self.scene;
         if !scene.settings.transparent_shadows {
             return (!scene.occluded(shadow, distance, &mut stats.traversal)).then_some(Color::ONE);
@@ -566,14 +571,14 @@ impl PathWeight {
 
 /// `exp(−σ·d)` per channel (1 where σ is 0, even over an infinite distance).
 #[inline]
-fn transmittance(sigma: Color, d: f32) -> Color {
+pub(crate) fn transmittance(sigma: Color, d: f32) -> Color {
     let f = |s: f32| if s > 0.0 { (-s * d).exp() } else { 1.0 };
     Color::new(f(sigma.x), f(sigma.y), f(sigma.z))
 }
 
 /// Reflectance by `mode` (not `Off`).
 #[inline]
-fn fresnel(mode: FresnelMode, cos_i: f32, n1: f32, n2: f32) -> f32 {
+pub(crate) fn fresnel(mode: FresnelMode, cos_i: f32, n1: f32, n2: f32) -> f32 {
     match mode {
         FresnelMode::Schlick => optics::fresnel_schlick(cos_i, n1, n2),
         _ => optics::fresnel_dielectric(cos_i, n1, n2),
@@ -583,7 +588,7 @@ fn fresnel(mode: FresnelMode, cos_i: f32, n1: f32, n2: f32) -> f32 {
 /// A seed from a ray's bits: shading points reached by the same ray draw the same
 /// light samples.
 #[inline]
-fn ray_hash(ray: &Ray) -> u64 {
+pub(crate) fn ray_hash(ray: &Ray) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     for v in [
         ray.origin.x,

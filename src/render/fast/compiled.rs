@@ -10,6 +10,7 @@
 use crate::geometry::Shape;
 use crate::math::Vec3;
 use crate::scene::Scene;
+use crate::shading::{ExtendedLight, Material};
 use glam::{Affine3A, Mat3, Mat3A};
 
 /// Scenes with more primitives than this use the accelerator instead of brute force.
@@ -142,42 +143,59 @@ pub struct Compiled {
     /// Per light (the scene's order), per primitive: the reversed cone of shadow rays to
     /// that light that can be blocked by the primitive (`None`: always test).
     pub light_cones: Vec<Vec<Option<Cone>>>,
-    /// Whether any material is transparent: only then can a closest hit give way to a
-    /// coincident opaque surface (`Scene::coincident_hit`).
-    pub transparent: bool,
+    /// The same per extended light (`Scene::extended_lights`): a spot's cones from its
+    /// position; none for directional and area lights (their rays do not share an end).
+    pub extended_cones: Vec<Vec<Option<Cone>>>,
+    /// Which material and light features the scene uses, so the kernels skip the others.
+    pub features: Features,
     /// Why the kernels cannot render this scene (a feature they do not model), if so:
     /// [`super::FastRenderer`] then renders its frames with the scalar renderer.
     pub unsupported: Option<&'static str>,
 }
 
-/// What in `scene` the kernels do not model (distribution effects), if anything.
-pub fn unsupported(scene: &Scene) -> Option<&'static str> {
-    use crate::shading::FresnelMode;
-    let s = &scene.settings;
-    if !scene.extended_lights.is_empty() {
-        Some("spot, directional or area lights")
-    } else if scene.has_motion() {
-        Some("motion")
-    } else if !s.filter.is_pixel_box() || s.adaptive.is_some() {
-        Some("a reconstruction filter or adaptive sampling")
-    } else if s.transparent_shadows {
-        Some("transparent shadows")
-    } else if scene
-        .materials
-        .iter()
-        .any(|m| m.fresnel != FresnelMode::Off || m.absorption != Vec3::ZERO)
-    {
-        Some("Fresnel or absorbing materials")
-    } else if scene.materials.iter().any(|m| m.emission != Vec3::ZERO) {
-        Some("emissive materials")
-    } else {
-        None
+/// The features beyond the lecture's Whitted model a scene uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Features {
+    /// A material emits light of its own.
+    pub emission: bool,
+    /// A material's reflectance follows Fresnel's equations (or Schlick's).
+    pub fresnel: bool,
+    /// A transparent object absorbs (Beer–Lambert).
+    pub absorption: bool,
+    /// A material is transparent.
+    pub transparent: bool,
+    /// An area light is seen by camera, reflected and refracted rays.
+    pub visible_lights: bool,
+}
+
+impl Features {
+    pub fn of(scene: &Scene) -> Features {
+        use crate::shading::FresnelMode;
+        let m = &scene.materials;
+        Features {
+            emission: m.iter().any(|m| m.emission != Vec3::ZERO),
+            fresnel: m.iter().any(|m| m.fresnel != FresnelMode::Off),
+            absorption: m.iter().any(|m| m.absorption != Vec3::ZERO),
+            transparent: m.iter().any(Material::is_transparent),
+            visible_lights: scene
+                .extended_lights
+                .iter()
+                .any(|l| matches!(l, ExtendedLight::Area(a) if a.visible)),
+        }
     }
+}
+
+/// What in `scene` the kernels do not model, if anything: nothing (every light, material,
+/// filter, sampler, lens, adaptive sampling and motion); kept as the place where a feature
+/// added to the scene format waits until the kernels render it.
+pub fn unsupported(_scene: &Scene) -> Option<&'static str> {
+    None
 }
 
 impl Compiled {
     pub fn new(scene: &Scene) -> Compiled {
-        let brute_force = scene.primitives.len() <= BRUTE_FORCE_MAX;
+        // Moving primitives are intersected at each ray's time by the scene itself.
+        let brute_force = scene.primitives.len() <= BRUTE_FORCE_MAX && scene.moving().is_empty();
         let shapes = if brute_force {
             scene.primitives.iter().map(fast_shape).collect()
         } else {
@@ -205,16 +223,29 @@ impl Compiled {
                     .collect()
             })
             .collect();
+        let extended_cones = scene
+            .extended_lights
+            .iter()
+            .map(|light| {
+                balls
+                    .iter()
+                    .map(|b| match (light, b) {
+                        (ExtendedLight::Spot(s), Some(b)) => {
+                            Cone::toward(s.position, *b).map(Cone::reversed)
+                        }
+                        _ => None,
+                    })
+                    .collect()
+            })
+            .collect();
         Compiled {
             shapes,
             brute_force,
             unbounded,
             balls,
             light_cones,
-            transparent: scene
-                .materials
-                .iter()
-                .any(crate::shading::Material::is_transparent),
+            extended_cones,
+            features: Features::of(scene),
             unsupported: unsupported(scene),
         }
     }

@@ -16,11 +16,14 @@ use super::compiled::{Columns, Compiled, Cone, FastShape, Placement};
 use super::{CameraFrame, N, View};
 use crate::accel::wide::Tracing;
 use crate::geometry::ShapeHit;
-use crate::math::{Color, Ray, Vec3};
+use crate::interaction::SurfaceInteraction;
+use crate::math::{Color, Ray, Rng, Vec3};
+use crate::render::integrator::{fresnel, ray_hash, transmittance};
+use crate::render::splat::Splats;
 use crate::render::{MediumStack, RayStats};
 use crate::sampling::sampler::{self, CameraSample};
 use crate::scene::Scene;
-use crate::shading::{Falloff, Light, Material, Pattern, PatternKind};
+use crate::shading::{Falloff, FresnelMode, Light, Material, Pattern, PatternKind};
 use crate::simd::{Lanes16 as Lanes, Mask, V3, offset_origin};
 
 /// Tile width in pixels: 32 × [`super::STRIP_ROWS`] primary rays per wavefront.
@@ -53,6 +56,9 @@ pub enum Primary {
     /// The scene's own samples: `scene.settings.samples` a pixel placed by its sampler
     /// and seed, through its camera and lens, averaged as `render_pixel` averages them.
     Scene,
+    /// The camera rays in [`Workspace::rays`], each traced into its own slot of `out`
+    /// (adaptive sampling's points of one round); the strip's rows and columns are unused.
+    Rays,
 }
 
 /// The rays of one depth, structure of arrays. `pixel` indexes the strip's output.
@@ -65,6 +71,11 @@ struct RayBatch {
     dy: Vec<f32>,
     dz: Vec<f32>,
     weight: Vec<f32>,
+    /// What Beer–Lambert absorption leaves of the ray's radiance along its ancestors, per
+    /// channel (1 without absorbing materials).
+    through: [Vec<f32>; 3],
+    /// The ray's time in the shutter (0 in a still scene).
+    time: Vec<f32>,
     pixel: Vec<u32>,
     media: Vec<u32>,
     /// Rays this batch may still take: what is left of the tile's [`TILE_RAYS_PER_PIXEL`].
@@ -84,23 +95,29 @@ impl RayBatch {
         self.dy.clear();
         self.dz.clear();
         self.weight.clear();
+        self.through.iter_mut().for_each(Vec::clear);
+        self.time.clear();
         self.pixel.clear();
         self.media.clear();
     }
 
     /// Appends the rays of the lanes in `bits`, in lane order.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)] // one per field of the batch
     fn push_lanes<L: Lanes>(
         &mut self,
         bits: u32,
         o: &V3<L>,
         d: &V3<L>,
         weight: &[f32; N],
+        through: &V3<L>,
+        time: &[f32; N],
         pixel: &[u32; N],
         media: &[u32; N],
     ) {
         // Each vector to memory once, not once per lane.
         let ([ox, oy, oz], [dx, dy, dz]) = (o.to_arrays(), d.to_arrays());
+        let tr = through.to_arrays();
         for i in lanes_of(bits) {
             self.ox.push(ox[i]);
             self.oy.push(oy[i]);
@@ -109,6 +126,10 @@ impl RayBatch {
             self.dy.push(dy[i]);
             self.dz.push(dz[i]);
             self.weight.push(weight[i]);
+            for (v, t) in self.through.iter_mut().zip(&tr) {
+                v.push(t[i]);
+            }
+            self.time.push(time[i]);
             self.pixel.push(pixel[i]);
             self.media.push(media[i]);
         }
@@ -128,6 +149,8 @@ impl RayBatch {
 
         let mut pixel = [0u32; N];
         let mut media = [0u32; N];
+        let mut time = [self.time[start]; N];
+        time[..n].copy_from_slice(&self.time[start..start + n]);
         pixel[..n].copy_from_slice(&self.pixel[start..start + n]);
         media[..n].copy_from_slice(&self.media[start..start + n]);
         Chunk {
@@ -142,6 +165,12 @@ impl RayBatch {
                 get(&self.dz, start, n),
             ),
             weight: get(&self.weight, start, n),
+            through: V3::new(
+                get(&self.through[0], start, n),
+                get(&self.through[1], start, n),
+                get(&self.through[2], start, n),
+            ),
+            time,
             pixel,
             media,
             valid: L::Mask::from_bits((1 << n) - 1),
@@ -161,6 +190,11 @@ pub struct Workspace {
     /// [`Primary::Scene`]: one sample's radiance per pixel of the strip, before it is
     /// added to the pixel's sum.
     scratch: Vec<Color>,
+    /// Where the strip's samples are splatted with a reconstruction filter other than the
+    /// pixel box (set by the caller around [`render_strip`]).
+    pub(crate) splats: Option<Splats>,
+    /// [`Primary::Rays`]: the camera rays to trace.
+    pub rays: Vec<Ray>,
 }
 
 /// Eight rays of one depth.
@@ -168,6 +202,9 @@ struct Chunk<L: Lanes> {
     o: V3<L>,
     d: V3<L>,
     weight: L,
+    /// [`RayBatch::through`].
+    through: V3<L>,
+    time: [f32; N],
     pixel: [u32; N],
     media: [u32; N],
     valid: L::Mask,
@@ -180,6 +217,9 @@ struct Hits<L: Lanes> {
     part: [u32; N],
     uv: [(f32, f32); N],
     mask: L::Mask,
+    /// Lanes whose hit is the scene's own (`Scene::intersect` at a moving ray's time, or an
+    /// opaque surface coincident with glass), used as it is.
+    scene_hits: Option<[Option<SurfaceInteraction>; N]>,
 }
 
 /// Surface data at the hits, world space (`SurfaceInteraction`, in lanes).
@@ -212,6 +252,16 @@ fn lanes_of(mask: u32) -> impl Iterator<Item = usize> {
 #[inline(always)]
 fn ray_of<L: Lanes>(o: &V3<L>, d: &V3<L>, i: usize) -> Ray {
     Ray::new(o.lane(i), d.lane(i))
+}
+
+/// Lane `i` of a chunk as a ray, at its time.
+#[inline(always)]
+fn chunk_ray<L: Lanes>(c: &Chunk<L>, i: usize) -> Ray {
+    Ray {
+        origin: c.o.lane(i),
+        dir: c.d.lane(i),
+        time: c.time[i],
+    }
 }
 
 // ---- shape kernels: `geometry/*.rs` `intersect` and `surface`, sixteen rays at a time ----
@@ -385,6 +435,29 @@ fn closest<L: Lanes>(
     let inf = L::splat(f32::INFINITY);
     let mut part = [0u32; N];
     let mut uv = [(0.0, 0.0); N];
+    if !scene.moving().is_empty() {
+        // Moving primitives: the scene's query at each ray's time, lane by lane.
+        let mut t = [f32::INFINITY; N];
+        let mut prim = [u32::MAX; N];
+        let mut si = [None; N];
+        for i in lanes_of(c.valid.bits()) {
+            if let Some(h) = scene.intersect(&chunk_ray(c, i), f32::INFINITY, &mut stats.traversal)
+            {
+                t[i] = h.t;
+                prim[i] = h.primitive;
+                si[i] = Some(h);
+            }
+        }
+        let t = L::from_array(t);
+        return Hits {
+            t,
+            prim,
+            part,
+            uv,
+            mask: t.lt(inf) & c.valid,
+            scene_hits: Some(si),
+        };
+    }
     if !job.compiled.brute_force {
         return closest_in_scene(job, c, stats);
     }
@@ -474,6 +547,7 @@ fn closest<L: Lanes>(
         part,
         uv,
         mask: t.lt(inf) & c.valid,
+        scene_hits: None,
     }
 }
 
@@ -513,6 +587,7 @@ fn occluded<L: Lanes>(
     job: &StripJob,
     o: V3<L>,
     d: V3<L>,
+    time: &[f32; N],
     t_max: L,
     active: L::Mask,
     cones: &[Option<Cone>],
@@ -521,7 +596,22 @@ fn occluded<L: Lanes>(
     let scene = job.scene;
     let inf = L::splat(f32::INFINITY);
     if !job.compiled.brute_force {
-        return occluded_in_scene(job, o, d, t_max, active, stats);
+        if scene.moving().is_empty() {
+            return occluded_in_scene(job, o, d, t_max, active, stats);
+        }
+        // Moving primitives: the scene's query at each ray's time.
+        let tm = t_max.to_array();
+        let mut bits = 0u32;
+        for i in lanes_of(active.bits()) {
+            let ray = Ray {
+                time: time[i],
+                ..ray_of(&o, &d, i)
+            };
+            if scene.occluded(&ray, tm[i], &mut stats.traversal) {
+                bits |= 1 << i;
+            }
+        }
+        return L::Mask::from_bits(bits);
     }
     let a = d.dot(d);
     let mut blocked = L::Mask::from_bits(0);
@@ -617,6 +707,7 @@ fn closest_in_scene<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats
         part,
         uv,
         mask: t.lt(L::splat(f32::INFINITY)) & c.valid,
+        scene_hits: None,
     }
 }
 
@@ -679,7 +770,11 @@ fn surface_of<L: Lanes>(
         s.pattern_point = V3::select(m, pp, s.pattern_point);
         s.shadow_point = V3::select(m, p, s.shadow_point);
     }
-    let shape = if job.compiled.brute_force {
+    // Lanes with the scene's own hit (moving, or an opaque surface coincident with
+    // glass) take it as it is, through the lane-by-lane branch.
+    let scene_hit =
+        (hits.scene_hits.as_ref()).is_some_and(|h| lanes_of(m.bits()).any(|i| h[i].is_some()));
+    let shape = if job.compiled.brute_force && !scene_hit {
         job.compiled.shapes[k as usize]
     } else {
         FastShape::Scalar
@@ -780,7 +875,7 @@ fn scalar_surfaces<L: Lanes>(
     m: L::Mask,
     s: &mut Surfaces<L>,
 ) {
-    let (o, d, t) = (c.o, c.d, hits.t);
+    let t = hits.t;
     let mut p = s.point.to_arrays();
     let mut n = s.normal.to_arrays();
     let mut sn = s.shading_normal.to_arrays();
@@ -796,7 +891,10 @@ fn scalar_surfaces<L: Lanes>(
             v: hits.uv[i].1,
             part: hits.part[i],
         };
-        let si = job.scene.primitives[k as usize].interaction(&ray_of(&o, &d, i), &hit, k);
+        let si = match hits.scene_hits.as_ref().and_then(|h| h[i]) {
+            Some(si) => si,
+            None => job.scene.primitives[k as usize].interaction(&chunk_ray(c, i), &hit, k),
+        };
         for a in 0..3 {
             p[a][i] = si.point[a];
             n[a][i] = si.normal[a];
@@ -854,6 +952,7 @@ struct MaterialLanes<L: Lanes> {
     reflection: L,
     transmission: L,
     ior: L,
+    emission: V3<L>,
 }
 
 #[inline(always)]
@@ -886,6 +985,7 @@ fn merge_material<L: Lanes>(
     out.reflection = sel(m, mat.reflection, out.reflection);
     out.transmission = sel(m, mat.transmission, out.transmission);
     out.ior = sel(m, mat.ior, out.ior);
+    out.emission = V3::select(m, V3::splat(mat.emission), out.emission);
 }
 
 // ---- the integrator ----
@@ -924,23 +1024,64 @@ fn trace_chunk<L: Lanes>(
     // Primary rays from the eye (a pinhole) share it: cull by its cones.
     let cones = shared_apex.then_some(job.eye_cones);
     let mut hits = closest(job, c, cones, stats);
+    let d = c.d;
+    let flags = &job.compiled.features;
     // Brute force needs the rule here; the accelerator's packets apply it themselves
     // (`Scene::intersect_packet`).
-    if job.compiled.transparent && job.compiled.brute_force {
+    if flags.transparent && job.compiled.brute_force {
         coincident(job, c, &mut hits, stats);
     }
-    let miss = c.valid.and_not(hits.mask);
+    // A visible area light in front of the closest hit: the ray sees its colour and ends
+    // there (`Scene::light_seen`, lane by lane).
+    let mut seen = L::Mask::from_bits(0);
+    let mut seen_color = V3::splat(Vec3::ZERO);
+    let mut seen_t = hits.t;
+    if flags.visible_lights && job.view == View::Shaded {
+        let ta = hits.t.to_array();
+        let mut col = [Vec3::ZERO; N];
+        let mut tl = ta;
+        let mut bits = 0;
+        for i in lanes_of(c.valid.bits()) {
+            if let Some((_, color, t)) = scene.light_seen(&chunk_ray(c, i), ta[i]) {
+                bits |= 1 << i;
+                col[i] = color;
+                tl[i] = t;
+            }
+        }
+        seen = L::Mask::from_bits(bits);
+        seen_color = v3_lanes(&col);
+        seen_t = L::from_array(tl);
+        hits.mask = hits.mask.and_not(seen);
+    }
+    // What Beer–Lambert leaves of this ray's radiance: its ancestors' factor times its own
+    // over its length in the medium it travels in (`Whitted::absorb`).
+    let through = if flags.absorption {
+        let tl = L::select(seen, seen_t, hits.t).to_array();
+        let mut f = [Vec3::ONE; N];
+        for i in lanes_of(c.valid.bits()) {
+            let inside = media[c.media[i] as usize].innermost();
+            if let Some(sigma) = inside.and_then(|o| scene.absorption_of(o)) {
+                f[i] = transmittance(sigma, tl[i]);
+            }
+        }
+        c.through * v3_lanes(&f)
+    } else {
+        c.through
+    };
+    let miss = c.valid.and_not(hits.mask).and_not(seen);
     if miss.any() {
         let bg = match job.view {
             View::Shaded => settings.background,
             _ => Color::ZERO,
         };
-        deposit(out, c, miss, V3::splat(bg), set);
+        deposit(out, c, miss, V3::splat(bg) * through, set);
+    }
+    if seen.any() {
+        deposit(out, c, seen, seen_color * through, set);
     }
     if !hits.mask.any() {
         return;
     }
-    let d = c.d;
 
     // Surfaces and materials, once per distinct primitive / material in the chunk.
     let zero3 = V3::new(L::zero(), L::zero(), L::zero());
@@ -962,6 +1103,7 @@ fn trace_chunk<L: Lanes>(
         reflection: L::zero(),
         transmission: L::zero(),
         ior: L::splat(1.0),
+        emission: zero3,
     };
     let shaded = job.view == View::Shaded;
     let mut todo = hits.mask.bits();
@@ -1031,8 +1173,19 @@ fn trace_chunk<L: Lanes>(
     let n_shade = V3::select(entering, s.shading_normal, -s.shading_normal);
     let v = -d;
     let mut color = (mat.color * V3::splat(settings.ambient)).scale(mat.ambient);
+    if flags.emission {
+        color = color + mat.emission;
+    }
     let spawn_scale = scene.spawn_scale();
     let p_out = offset_origin(s.shadow_point, n_geo, spawn_scale);
+    let at = Shading {
+        p_out,
+        n_geo,
+        n_shade,
+        v,
+        hit,
+        time: c.time,
+    };
 
     for (li, light) in scene.lights.iter().enumerate() {
         let Light::Point(l) = light;
@@ -1044,59 +1197,90 @@ fn trace_chunk<L: Lanes>(
             Falloff::Linear => L::splat(1.0) / distance,
             Falloff::Quadratic => L::splat(1.0) / (distance * distance),
         };
-        let intensity = V3::splat(l.color).scale(scale);
-        let dir = to.div_lanes(distance);
-        // A light behind the geometric surface would only reach it through the solid.
-        let facing = seen
-            .and_not(n_geo.dot(dir).le(zero))
-            .and_not(n_shade.dot(dir).le(zero));
-        if !facing.any() {
-            continue;
-        }
-        stats.shadow += facing.bits().count_ones() as u64;
+        let sample = LightLanes {
+            dir: to.div_lanes(distance),
+            distance,
+            intensity: V3::splat(l.color).scale(scale),
+            seen,
+        };
         let cones = if job.compiled.brute_force {
             &job.compiled.light_cones[li][..]
         } else {
             &[]
         };
-        let blocked = occluded(job, p_out, dir, distance, facing, cones, stats);
-        let lit = facing.and_not(blocked);
-        if !lit.any() {
-            continue;
-        }
-        // `phong_light`
-        let n_dot_l = n_shade.dot(dir);
-        let r = n_shade.scale(L::splat(2.0) * n_dot_l) - dir;
-        let r_dot_v = r.dot(v).max(zero);
-        let has_spec = lit & mat.specular.gt(zero) & r_dot_v.gt(zero);
-        let mut spec = zero;
-        if has_spec.any() {
-            let (ks, base, exp) = (
-                mat.specular.to_array(),
-                r_dot_v.to_array(),
-                mat.shininess.to_array(),
-            );
-            let mut sa = [0.0f32; N];
-            for i in lanes_of(has_spec.bits()) {
-                sa[i] = ks[i] * base[i].powf(exp[i]);
-            }
-            spec = L::from_array(sa);
-        }
-        let diffuse = (intensity * mat.color).scale(mat.diffuse * n_dot_l);
-        let specular = intensity.scale(spec);
-        color = V3::select(lit, color + (diffuse + specular), color);
+        add_light(job, &at, &mat, &sample, cones, stats, &mut color);
     }
-    deposit(out, c, hit, color, set);
+    if !scene.extended_lights.is_empty() {
+        // `ExtendedLight::sample` lane by lane, the jitter drawn as the reference draws it:
+        // from a stream seeded by the incoming ray's bits, two numbers per sample.
+        let mut rng: [Rng; N] = std::array::from_fn(|i| Rng::new(ray_hash(&chunk_ray(c, i))));
+        let point = s.point.to_arrays();
+        for (k, l) in scene.extended_lights.iter().enumerate() {
+            for n in 0..l.samples() {
+                let mut dir = [[0.0f32; N]; 3];
+                let mut distance = [1.0f32; N];
+                let mut intensity = [[0.0f32; N]; 3];
+                let mut bits = 0u32;
+                for i in lanes_of(hit.bits()) {
+                    let jitter = (rng[i].next_f32(), rng[i].next_f32());
+                    let p = Vec3::new(point[0][i], point[1][i], point[2][i]);
+                    if let Some(ls) = l.sample(p, n, jitter) {
+                        bits |= 1 << i;
+                        for a in 0..3 {
+                            dir[a][i] = ls.dir[a];
+                            intensity[a][i] = ls.intensity[a];
+                        }
+                        distance[i] = ls.distance;
+                    }
+                }
+                if bits == 0 {
+                    continue;
+                }
+                let sample = LightLanes {
+                    dir: V3::from_arrays(&dir),
+                    distance: L::from_array(distance),
+                    intensity: V3::from_arrays(&intensity),
+                    seen: L::Mask::from_bits(bits),
+                };
+                let cones = if job.compiled.brute_force {
+                    &job.compiled.extended_cones[k][..]
+                } else {
+                    &[]
+                };
+                add_light(job, &at, &mat, &sample, cones, stats, &mut color);
+            }
+        }
+    }
+    deposit(out, c, hit, color * through, set);
 
     // Children: the refracted ray (Snell, with the index stack) and the mirror ray.
     let max_depth = settings.max_depth;
     let mut k_r = mat.reflection;
+    if flags.fresnel {
+        // An opaque dielectric: only its reflectance changes with the angle.
+        let cos = (-d.dot(n_shade)).to_array();
+        let mut kr = k_r.to_array();
+        for i in lanes_of(hit.bits()) {
+            let m = material_of(scene, hits.prim[i]);
+            if m.fresnel != FresnelMode::Off && m.transmission <= 0.0 {
+                let n1 = media[c.media[i] as usize].current_ior();
+                kr[i] = fresnel(m.fresnel, cos[i], n1, m.ior);
+            }
+        }
+        k_r = L::from_array(kr);
+    }
     let transparent = hit & mat.transmission.gt(zero);
     if transparent.any() {
         let mut eta = [1.0f32; N];
         let mut inner = [0u32; N];
         let ior = mat.ior.to_array();
         let ent = entering.bits();
+        let nrm = V3::select(d.dot(n_shade).lt(zero), n_shade, n_geo);
+        // `optics::refract`
+        let cos_i = -nrm.dot(d);
+        let mut k_t = mat.transmission;
+        let (mut kr, mut kt) = (k_r.to_array(), k_t.to_array());
+        let cos = cos_i.to_array();
         for i in lanes_of(transparent.bits()) {
             let stack = media[c.media[i] as usize];
             let object = scene.primitives[hits.prim[i] as usize].object;
@@ -1108,22 +1292,32 @@ fn trace_chunk<L: Lanes>(
                 media.push(next_stack);
                 media.len() as u32 - 1
             };
+            if flags.fresnel {
+                let m = material_of(scene, hits.prim[i]);
+                if m.fresnel != FresnelMode::Off {
+                    let f = fresnel(m.fresnel, cos[i], n1, n2);
+                    kr[i] = f;
+                    kt[i] = m.transmission * (1.0 - f);
+                }
+            }
+        }
+        if flags.fresnel {
+            k_r = L::from_array(kr);
+            k_t = L::from_array(kt);
         }
         let eta = L::from_array(eta);
-        let nrm = V3::select(d.dot(n_shade).lt(zero), n_shade, n_geo);
-        // `optics::refract`
-        let cos_i = -nrm.dot(d);
         let k = L::splat(1.0) + eta * eta * (cos_i * cos_i - L::splat(1.0));
         let tir = transparent & k.lt(zero);
-        let through = transparent.and_not(tir) & worth_tracing(c.weight * mat.transmission);
-        if through.any() && depth < max_depth && next.len() < next.limit {
+        let through_ok = transparent.and_not(tir) & worth_tracing(c.weight * k_t);
+        if through_ok.any() && depth < max_depth && next.len() < next.limit {
             let dir = (d.scale(eta) + nrm.scale(eta * cos_i - k.sqrt())).normalize();
             let origin = offset_origin(s.point, -n_geo, spawn_scale);
-            let w = (c.weight * mat.transmission).to_array();
-            stats.refracted += through.bits().count_ones() as u64;
-            next.push_lanes(through.bits(), &origin, &dir, &w, &c.pixel, &inner);
+            let w = (c.weight * k_t).to_array();
+            stats.refracted += through_ok.bits().count_ones() as u64;
+            let bits = through_ok.bits();
+            next.push_lanes(bits, &origin, &dir, &w, &through, &c.time, &c.pixel, &inner);
         }
-        k_r = L::select(tir, k_r + mat.transmission, k_r);
+        k_r = L::select(tir, k_r + k_t, k_r);
     }
     let mirror = hit & k_r.gt(zero) & worth_tracing(c.weight * k_r);
     if mirror.any() && depth < max_depth && next.len() < next.limit {
@@ -1136,8 +1330,123 @@ fn trace_chunk<L: Lanes>(
         let dir = V3::select(dir.dot(n_geo).le(zero), reflect(d, n_geo), dir);
         let w = (c.weight * k_r).to_array();
         stats.reflected += mirror.bits().count_ones() as u64;
-        next.push_lanes(mirror.bits(), &p_out, &dir, &w, &c.pixel, &c.media);
+        let bits = mirror.bits();
+        next.push_lanes(
+            bits, &p_out, &dir, &w, &through, &c.time, &c.pixel, &c.media,
+        );
     }
+}
+
+/// The material of primitive `k`.
+#[inline(always)]
+fn material_of(scene: &Scene, k: u32) -> &Material {
+    &scene.materials[scene.primitives[k as usize].material as usize]
+}
+
+/// Where a chunk's hits are shaded from, for [`add_light`].
+struct Shading<L: Lanes> {
+    /// Where shadow rays start.
+    p_out: V3<L>,
+    /// The geometric and shading normals, turned to face the incoming ray.
+    n_geo: V3<L>,
+    n_shade: V3<L>,
+    /// Towards the eye (or the previous hit).
+    v: V3<L>,
+    hit: L::Mask,
+    /// The rays' times, which their shadow rays keep.
+    time: [f32; N],
+}
+
+/// A light sample per lane ([`crate::shading::LightSample`]); `seen` clears the lanes for
+/// which nothing arrives (at the light, outside a spot's cone).
+struct LightLanes<L: Lanes> {
+    dir: V3<L>,
+    distance: L,
+    intensity: V3<L>,
+    seen: L::Mask,
+}
+
+/// One light sample at the chunk's hits: the shadow rays (opaque in SIMD, or through
+/// transparent surfaces lane by lane by the reference's `Whitted::shadow`) and the Phong
+/// terms of the lanes it reaches, added to `color`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn add_light<L: Lanes>(
+    job: &StripJob,
+    at: &Shading<L>,
+    mat: &MaterialLanes<L>,
+    light: &LightLanes<L>,
+    cones: &[Option<Cone>],
+    stats: &mut RayStats,
+    color: &mut V3<L>,
+) {
+    let zero = L::zero();
+    let (dir, n_shade) = (light.dir, at.n_shade);
+    // A light behind the geometric surface would only reach it through the solid.
+    let facing = (at.hit & light.seen)
+        .and_not(at.n_geo.dot(dir).le(zero))
+        .and_not(n_shade.dot(dir).le(zero));
+    if !facing.any() {
+        return;
+    }
+    stats.shadow += facing.bits().count_ones() as u64;
+    let mut intensity = light.intensity;
+    let lit = if job.scene.settings.transparent_shadows {
+        let whitted = crate::render::Whitted::new(job.scene);
+        let dist = light.distance.to_array();
+        let mut f = [[1.0f32; N]; 3];
+        let mut bits = 0u32;
+        for i in lanes_of(facing.bits()) {
+            let ray = Ray {
+                time: at.time[i],
+                ..ray_of(&at.p_out, &dir, i)
+            };
+            if let Some(t) = whitted.shadow(&ray, dist[i], stats) {
+                bits |= 1 << i;
+                for a in 0..3 {
+                    f[a][i] = t[a];
+                }
+            }
+        }
+        intensity = intensity * V3::from_arrays(&f);
+        L::Mask::from_bits(bits)
+    } else {
+        let blocked = occluded(
+            job,
+            at.p_out,
+            dir,
+            &at.time,
+            light.distance,
+            facing,
+            cones,
+            stats,
+        );
+        facing.and_not(blocked)
+    };
+    if !lit.any() {
+        return;
+    }
+    // `phong_light`
+    let n_dot_l = n_shade.dot(dir);
+    let r = n_shade.scale(L::splat(2.0) * n_dot_l) - dir;
+    let r_dot_v = r.dot(at.v).max(zero);
+    let has_spec = lit & mat.specular.gt(zero) & r_dot_v.gt(zero);
+    let mut spec = zero;
+    if has_spec.any() {
+        let (ks, base, exp) = (
+            mat.specular.to_array(),
+            r_dot_v.to_array(),
+            mat.shininess.to_array(),
+        );
+        let mut sa = [0.0f32; N];
+        for i in lanes_of(has_spec.bits()) {
+            sa[i] = ks[i] * base[i].powf(exp[i]);
+        }
+        spec = L::from_array(sa);
+    }
+    let diffuse = (intensity * mat.color).scale(mat.diffuse * n_dot_l);
+    let specular = intensity.scale(spec);
+    *color = V3::select(lit, *color + (diffuse + specular), *color);
 }
 
 /// Secondary rays a tile may trace, per pixel, over all depths: where surfaces add light
@@ -1153,11 +1462,17 @@ fn worth_tracing<L: Lanes>(w: L) -> L::Mask {
     w.ge(L::splat(crate::render::integrator::MIN_RAY_WEIGHT))
 }
 
-/// Renders rows `job.y0..job.y1` into `out` (those rows, row-major).
+/// Renders rows `job.y0..job.y1` into `out` (those rows, row-major); with
+/// [`Workspace::splats`] set ([`Primary::Scene`] only), each sample is splatted through the
+/// scene's filter there instead, and `out` is scratch.
 #[inline(always)]
 pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Color]) -> RayStats {
     let mut stats = RayStats::default();
     let end = job.x0 + job.width;
+    if job.primary == Primary::Rays {
+        trace_list::<L>(job, ws, out, &mut stats);
+        return stats;
+    }
     let mut x0 = job.x0;
     while x0 < end {
         let x1 = (x0 + TILE_W).min(end);
@@ -1166,7 +1481,12 @@ pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Col
                 let film = Film::Jitter(sx, sy);
                 trace_tile::<L>(job, ws, out, (x0, x1), film, &mut stats);
             }
-            Primary::Scene => scene_samples::<L>(job, ws, out, (x0, x1), &mut stats),
+            Primary::Rays => break,
+            Primary::Scene => {
+                let mut splats = ws.splats.take();
+                scene_samples::<L>(job, ws, out, (x0, x1), &mut stats, splats.as_mut());
+                ws.splats = splats;
+            }
         }
         x0 = x1;
     }
@@ -1179,12 +1499,14 @@ enum Film {
     /// The same offset in every pixel, through [`StripJob::camera`].
     Jitter(f32, f32),
     /// Sample `k` of each pixel from `Workspace::samples` (`n` a pixel); through the
-    /// scene's camera lane by lane when it has a lens.
+    /// scene's camera lane by lane when it has a lens or a shutter (`lens`).
     Sample { k: usize, n: usize, lens: bool },
 }
 
 /// The tile `[x0, x1)` of the strip at the scene's samples per pixel: one wavefront per
-/// sample index, each pixel the mean of its samples in the order the reference sums them.
+/// sample index, each pixel the mean of its samples in the order the reference sums them
+/// (`render_pixel`), or with `splats` each sample splatted at its film position through the
+/// scene's filter (`splat_tile`).
 #[inline(always)]
 fn scene_samples<L: Lanes>(
     job: &StripJob,
@@ -1192,6 +1514,7 @@ fn scene_samples<L: Lanes>(
     out: &mut [Color],
     (x0, x1): (u32, u32),
     stats: &mut RayStats,
+    mut splats: Option<&mut Splats>,
 ) {
     let scene = job.scene;
     let s = &scene.settings;
@@ -1207,7 +1530,7 @@ fn scene_samples<L: Lanes>(
     }
     let mut scratch = std::mem::take(&mut ws.scratch);
     scratch.resize(out.len(), Color::ZERO);
-    let lens = scene.camera.has_lens();
+    let lens = scene.camera.has_lens() || dims.time;
     for k in 0..n as usize {
         let film = Film::Sample {
             k,
@@ -1215,10 +1538,18 @@ fn scene_samples<L: Lanes>(
             lens,
         };
         trace_tile::<L>(job, ws, &mut scratch, (x0, x1), film, stats);
+        let tile_w = (x1 - x0) as usize;
         for y in job.y0..job.y1 {
             let row = ((y - job.y0) * job.width) as usize;
             let (a, b) = (row + (x0 - job.x0) as usize, row + (x1 - job.x0) as usize);
-            if k == 0 {
+            if let Some(sp) = splats.as_deref_mut() {
+                let first = (y - job.y0) as usize * tile_w;
+                for (i, c) in scratch[a..b].iter().enumerate() {
+                    let (fx, fy) = ws.samples[(first + i) * n as usize + k].film;
+                    let x = x0 + i as u32;
+                    sp.splat(s.filter, (x as f32 + fx, y as f32 + fy), *c, 1.0);
+                }
+            } else if k == 0 {
                 out[a..b].copy_from_slice(&scratch[a..b]);
             } else {
                 for (p, c) in out[a..b].iter_mut().zip(&scratch[a..b]) {
@@ -1228,7 +1559,7 @@ fn scene_samples<L: Lanes>(
         }
     }
     // `render_pixel`: the sum (from zero, which adds nothing) over the count.
-    for y in job.y0..job.y1 {
+    for y in (job.y0..job.y1).filter(|_| splats.is_none()) {
         let row = ((y - job.y0) * job.width) as usize;
         for p in &mut out[row + (x0 - job.x0) as usize..row + (x1 - job.x0) as usize] {
             *p /= n as f32;
@@ -1254,7 +1585,7 @@ fn trace_tile<L: Lanes>(
     ws.media.push(MediumStack::default());
     ws.next.clear();
     let tile_w = (x1 - x0) as usize;
-    let mut rays_left = tile_w * (job.y1 - job.y0) as usize * TILE_RAYS_PER_PIXEL;
+    let rays_left = tile_w * (job.y1 - job.y0) as usize * TILE_RAYS_PER_PIXEL;
     ws.next.limit = rays_left;
     // Depth 0: primary rays, made and traced sixteen at a time.
     for y in job.y0..job.y1 {
@@ -1263,6 +1594,7 @@ fn trace_tile<L: Lanes>(
         while x < x1 {
             let n = (x1 - x).min(N as u32);
             let i = L::splat(x as f32) + L::from_array(lane_offsets);
+            let mut time = [0.0f32; N];
             let (o, d) = match film {
                 Film::Jitter(sx, sy) => {
                     // `Camera::ray`: u = 2(i + sx)/W − 1, v = 1 − 2(j + sy)/H.
@@ -1280,11 +1612,13 @@ fn trace_tile<L: Lanes>(
                         ws.samples[(first + lane) * spp + k]
                     };
                     if lens {
-                        // The thin lens: `Camera::generate` itself, lane by lane.
+                        // The thin lens or a shutter: `Camera::generate` itself, lane by lane.
+                        let timed = job.scene.sample_dims().time;
                         let rays: [Ray; N] = std::array::from_fn(|lane| {
                             let px = x + lane.min(n as usize - 1) as u32;
-                            job.scene.camera.generate(px, y, &sample(lane), false)
+                            job.scene.camera.generate(px, y, &sample(lane), timed)
                         });
+                        time = rays.map(|r| r.time);
                         (
                             v3_lanes(&rays.map(|r| r.origin)),
                             v3_lanes(&rays.map(|r| r.dir)),
@@ -1307,6 +1641,8 @@ fn trace_tile<L: Lanes>(
                 o,
                 d,
                 weight: L::splat(1.0),
+                through: V3::splat(Vec3::ONE),
+                time,
                 pixel: std::array::from_fn(|k| row + (x - job.x0) + k as u32),
                 media: [0; N],
                 valid: L::Mask::from_bits((1 << n) - 1),
@@ -1317,7 +1653,57 @@ fn trace_tile<L: Lanes>(
             x += n;
         }
     }
-    // Deeper levels: the batch the previous one left, until none is left.
+    trace_deeper::<L>(job, ws, out, rays_left, stats);
+}
+
+/// The camera rays of [`Workspace::rays`] as one wavefront, ray `k`'s radiance to `out[k]`
+/// ([`Primary::Rays`]).
+#[inline(always)]
+fn trace_list<L: Lanes>(
+    job: &StripJob,
+    ws: &mut Workspace,
+    out: &mut [Color],
+    stats: &mut RayStats,
+) {
+    ws.media.clear();
+    ws.media.push(MediumStack::default());
+    ws.next.clear();
+    let rays = std::mem::take(&mut ws.rays);
+    let rays_left = rays.len() * TILE_RAYS_PER_PIXEL;
+    ws.next.limit = rays_left;
+    // Rays from a still pinhole share the eye.
+    let shared_apex = !job.scene.camera.has_lens() && !job.scene.sample_dims().time;
+    for (k, chunk) in rays.chunks(N).enumerate() {
+        let n = chunk.len();
+        let ray = |lane: usize| chunk[lane.min(n - 1)];
+        let lanes: [Ray; N] = std::array::from_fn(ray);
+        let c = Chunk {
+            o: v3_lanes(&lanes.map(|r| r.origin)),
+            d: v3_lanes(&lanes.map(|r| r.dir)),
+            weight: L::splat(1.0),
+            through: V3::splat(Vec3::ONE),
+            time: lanes.map(|r| r.time),
+            pixel: std::array::from_fn(|i| (k * N + i.min(n - 1)) as u32),
+            media: [0; N],
+            valid: L::Mask::from_bits((1 << n) - 1),
+        };
+        stats.primary += n as u64;
+        trace_chunk(job, &c, 0, shared_apex, ws, out, stats);
+    }
+    ws.rays = rays;
+    trace_deeper::<L>(job, ws, out, rays_left, stats);
+}
+
+/// Depths 1 and on: the batch the previous one left, until none is left (or the tile's
+/// `rays_left` are spent).
+#[inline(always)]
+fn trace_deeper<L: Lanes>(
+    job: &StripJob,
+    ws: &mut Workspace,
+    out: &mut [Color],
+    mut rays_left: usize,
+    stats: &mut RayStats,
+) {
     let mut depth = 1;
     while ws.next.len() > 0 {
         rays_left = rays_left.saturating_sub(ws.next.len());

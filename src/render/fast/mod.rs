@@ -22,6 +22,7 @@
 //! and refracted rays.
 
 pub mod compiled;
+mod film;
 pub mod kernels;
 
 use crate::camera::{CameraDesc, CameraError};
@@ -228,7 +229,15 @@ impl FastRenderer {
         let start = Instant::now();
         let (w, h) = (frame.width, frame.height);
         let camera = CameraFrame::new(&frame.camera, w, h)?;
-        if self.compiled.unsupported.is_some() || self.scene.camera.has_lens() {
+        let s = &self.scene.settings;
+        // One sample a pixel through its centre or the frame's jitter: the kernels' frames.
+        // A lens, a shutter, a filter or adaptive sampling take the scene's own samples.
+        if self.compiled.unsupported.is_some()
+            || self.scene.camera.has_lens()
+            || self.scene.sample_dims().time
+            || !s.filter.is_pixel_box()
+            || s.adaptive.is_some()
+        {
             return self.render_scalar(frame, image, start);
         }
         if image.width != w || image.height != h {
@@ -276,8 +285,9 @@ impl FastRenderer {
 }
 
 impl FastRenderer {
-    /// A frame of a scene the kernels do not model, by the scalar renderer (the frame's
-    /// camera and size, the scene's own samples; the jitter and the view are not used).
+    /// A frame with the scene's own samples, by `render` (the wavefront where it models the
+    /// scene, else the scalar renderer) at the frame's camera and size; the jitter and the
+    /// view are not used.
     fn render_scalar(
         &self,
         frame: &Frame,
@@ -322,6 +332,8 @@ pub struct SceneRender {
     pub rays: RayStats,
     /// False when cancelled before every strip was rendered.
     pub complete: bool,
+    /// With adaptive supersampling: rays traced against a full subdivision.
+    pub adaptive: Option<crate::render::adaptive::AdaptiveStats>,
 }
 
 /// Renders the pixels `[x0, x1) × [y0, y1)` of `scene` (within the image) with its own
@@ -356,9 +368,43 @@ pub fn render_scene(
     let camera = CameraFrame::of(&scene.camera);
     let mut eye_cones = [None; compiled::BRUTE_FORCE_MAX];
     compiled.eye_cones(camera.origin, &mut eye_cones);
-    let (rw, rh) = (x1 - x0, y1 - y0);
-    let mut image = Image::new(rw, rh);
     let lanes = Cpu::best();
+    let (rw, rh) = (x1 - x0, y1 - y0);
+    if let Some(a) = &scene.settings.adaptive {
+        let job = || StripJob {
+            eye_cones: &eye_cones,
+            scene,
+            compiled: &compiled,
+            camera: &camera,
+            x0: 0,
+            width: 0,
+            y0: 0,
+            y1: 0,
+            primary: Primary::Rays,
+            view: View::Shaded,
+        };
+        return Some(film::render_adaptive(
+            scene, region, a, lanes, &job, progress, cancel,
+        ));
+    }
+    if !scene.settings.filter.is_pixel_box() {
+        let job = |sy0: u32, sx0: u32, sx1: u32, sy1: u32| StripJob {
+            eye_cones: &eye_cones,
+            scene,
+            compiled: &compiled,
+            camera: &camera,
+            x0: sx0,
+            width: sx1 - sx0,
+            y0: sy0,
+            y1: (sy0 + STRIP_ROWS).min(sy1),
+            primary: Primary::Scene,
+            view: View::Shaded,
+        };
+        return Some(film::render_filtered(
+            scene, region, lanes, &job, progress, cancel,
+        ));
+    }
+    let mut image = Image::new(rw, rh);
     let pixels = (rw * rh) as usize;
     let done = AtomicUsize::new(0);
     let stopped = AtomicBool::new(false);
@@ -402,6 +448,7 @@ pub fn render_scene(
         image,
         rays,
         complete: !stopped.load(Ordering::Relaxed),
+        adaptive: None,
     })
 }
 
