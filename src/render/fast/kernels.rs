@@ -1462,34 +1462,76 @@ fn worth_tracing<L: Lanes>(w: L) -> L::Mask {
     w.ge(L::splat(crate::render::integrator::MIN_RAY_WEIGHT))
 }
 
-/// Renders rows `job.y0..job.y1` into `out` (those rows, row-major); with
-/// [`Workspace::splats`] set ([`Primary::Scene`] only), each sample is splatted through the
-/// scene's filter there instead, and `out` is scratch.
+/// Renders rows `job.y0..job.y1` into `out` (those rows, row-major).
+///
+/// Every wavefront of the strip goes through the one call of [`trace_wave`] below, so that
+/// the integrator ([`trace_chunk`], inlined into each ISA's kernel) is compiled once per
+/// lane kind rather than once per way of making camera rays.
 #[inline(always)]
 pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Color]) -> RayStats {
     let mut stats = RayStats::default();
     let end = job.x0 + job.width;
-    if job.primary == Primary::Rays {
-        trace_list::<L>(job, ws, out, &mut stats);
-        return stats;
-    }
+    let scene = job.scene;
+    let s = &scene.settings;
+    let n = match job.primary {
+        Primary::Scene => s.samples.max(1),
+        _ => 1,
+    };
+    let mut splats = ws.splats.take();
+    let mut scratch = std::mem::take(&mut ws.scratch);
     let mut x0 = job.x0;
-    while x0 < end {
-        let x1 = (x0 + TILE_W).min(end);
-        match job.primary {
-            Primary::Jitter(sx, sy) => {
-                let film = Film::Jitter(sx, sy);
-                trace_tile::<L>(job, ws, out, (x0, x1), film, &mut stats);
+    // [`Primary::Rays`]: one wavefront over the list, the strip's columns unused.
+    let mut list = job.primary == Primary::Rays;
+    while x0 < end || list {
+        list = false;
+        let x1 = match job.primary {
+            Primary::Rays => end,
+            _ => (x0 + TILE_W).min(end),
+        };
+        if job.primary == Primary::Scene {
+            gather_samples(job, ws, (x0, x1), n);
+            scratch.resize(out.len(), Color::ZERO);
+        }
+        for k in 0..n as usize {
+            let (source, target) = match job.primary {
+                Primary::Jitter(sx, sy) => (Source::Tile(x0, x1, Film::Jitter(sx, sy)), &mut *out),
+                Primary::Rays => (Source::List, &mut *out),
+                Primary::Scene => {
+                    let lens = scene.camera.has_lens() || scene.sample_dims().time;
+                    let film = Film::Sample {
+                        k,
+                        n: n as usize,
+                        lens,
+                    };
+                    (Source::Tile(x0, x1, film), &mut scratch[..])
+                }
+            };
+            trace_wave::<L>(job, ws, target, source, &mut stats);
+            if job.primary == Primary::Scene {
+                add_sample(
+                    job,
+                    ws,
+                    (x0, x1),
+                    (k, n as usize),
+                    &scratch,
+                    out,
+                    splats.as_mut(),
+                );
             }
-            Primary::Rays => break,
-            Primary::Scene => {
-                let mut splats = ws.splats.take();
-                scene_samples::<L>(job, ws, out, (x0, x1), &mut stats, splats.as_mut());
-                ws.splats = splats;
+        }
+        if job.primary == Primary::Scene && splats.is_none() {
+            // `render_pixel`: the sum (from zero, which adds nothing) over the count.
+            for y in job.y0..job.y1 {
+                let row = ((y - job.y0) * job.width) as usize;
+                for p in &mut out[row + (x0 - job.x0) as usize..row + (x1 - job.x0) as usize] {
+                    *p /= n as f32;
+                }
             }
         }
         x0 = x1;
     }
+    ws.scratch = scratch;
+    ws.splats = splats;
     stats
 }
 
@@ -1503,23 +1545,20 @@ enum Film {
     Sample { k: usize, n: usize, lens: bool },
 }
 
-/// The tile `[x0, x1)` of the strip at the scene's samples per pixel: one wavefront per
-/// sample index, each pixel the mean of its samples in the order the reference sums them
-/// (`render_pixel`), or with `splats` each sample splatted at its film position through the
-/// scene's filter (`splat_tile`).
-#[inline(always)]
-fn scene_samples<L: Lanes>(
-    job: &StripJob,
-    ws: &mut Workspace,
-    out: &mut [Color],
-    (x0, x1): (u32, u32),
-    stats: &mut RayStats,
-    mut splats: Option<&mut Splats>,
-) {
-    let scene = job.scene;
-    let s = &scene.settings;
-    let n = s.samples.max(1);
-    let dims = scene.sample_dims();
+/// Where a wavefront's camera rays come from.
+#[derive(Clone, Copy)]
+enum Source {
+    /// The pixels of the strip's columns `[x0, x1)`, placed by the film.
+    Tile(u32, u32, Film),
+    /// [`Workspace::rays`], ray `k`'s radiance to `out[k]` ([`Primary::Rays`]).
+    List,
+}
+
+/// The scene's camera samples of each pixel of the tile `[x0, x1)` into
+/// `Workspace::samples` (`n` a pixel, row by row), as the reference draws them.
+fn gather_samples(job: &StripJob, ws: &mut Workspace, (x0, x1): (u32, u32), n: u32) {
+    let s = &job.scene.settings;
+    let dims = job.scene.sample_dims();
     ws.samples.clear();
     for y in job.y0..job.y1 {
         for x in x0..x1 {
@@ -1528,193 +1567,186 @@ fn scene_samples<L: Lanes>(
             });
         }
     }
-    let mut scratch = std::mem::take(&mut ws.scratch);
-    scratch.resize(out.len(), Color::ZERO);
-    let lens = scene.camera.has_lens() || dims.time;
-    for k in 0..n as usize {
-        let film = Film::Sample {
-            k,
-            n: n as usize,
-            lens,
-        };
-        trace_tile::<L>(job, ws, &mut scratch, (x0, x1), film, stats);
-        let tile_w = (x1 - x0) as usize;
-        for y in job.y0..job.y1 {
-            let row = ((y - job.y0) * job.width) as usize;
-            let (a, b) = (row + (x0 - job.x0) as usize, row + (x1 - job.x0) as usize);
-            if let Some(sp) = splats.as_deref_mut() {
-                let first = (y - job.y0) as usize * tile_w;
-                for (i, c) in scratch[a..b].iter().enumerate() {
-                    let (fx, fy) = ws.samples[(first + i) * n as usize + k].film;
-                    let x = x0 + i as u32;
-                    sp.splat(s.filter, (x as f32 + fx, y as f32 + fy), *c, 1.0);
-                }
-            } else if k == 0 {
-                out[a..b].copy_from_slice(&scratch[a..b]);
-            } else {
-                for (p, c) in out[a..b].iter_mut().zip(&scratch[a..b]) {
-                    *p += *c;
-                }
+}
+
+/// Sample `k` of `n` of the tile `[x0, x1)` (its radiance in `scratch`) into the strip:
+/// added to each pixel's sum in the order `render_pixel` sums them, or with `splats` splatted
+/// at its film position through the scene's filter.
+fn add_sample(
+    job: &StripJob,
+    ws: &Workspace,
+    (x0, x1): (u32, u32),
+    (k, n): (usize, usize),
+    scratch: &[Color],
+    out: &mut [Color],
+    mut splats: Option<&mut Splats>,
+) {
+    let filter = job.scene.settings.filter;
+    let tile_w = (x1 - x0) as usize;
+    for y in job.y0..job.y1 {
+        let row = ((y - job.y0) * job.width) as usize;
+        let (a, b) = (row + (x0 - job.x0) as usize, row + (x1 - job.x0) as usize);
+        if let Some(sp) = splats.as_deref_mut() {
+            let first = (y - job.y0) as usize * tile_w;
+            for (i, c) in scratch[a..b].iter().enumerate() {
+                let (fx, fy) = ws.samples[(first + i) * n + k].film;
+                let x = x0 + i as u32;
+                sp.splat(filter, (x as f32 + fx, y as f32 + fy), *c, 1.0);
+            }
+        } else if k == 0 {
+            out[a..b].copy_from_slice(&scratch[a..b]);
+        } else {
+            for (p, c) in out[a..b].iter_mut().zip(&scratch[a..b]) {
+                *p += *c;
             }
         }
     }
-    // `render_pixel`: the sum (from zero, which adds nothing) over the count.
-    for y in (job.y0..job.y1).filter(|_| splats.is_none()) {
-        let row = ((y - job.y0) * job.width) as usize;
-        for p in &mut out[row + (x0 - job.x0) as usize..row + (x1 - job.x0) as usize] {
-            *p /= n as f32;
-        }
-    }
-    ws.scratch = scratch;
 }
 
-/// One wavefront over the tile `[x0, x1)` of the strip: its primary rays made and traced
-/// sixteen at a time, then each depth's batch until none is left.
+/// Primary chunk `k` of `source` (sixteen camera rays, the last of a row or the list
+/// padded with its last ray) and whether its rays share the eye; `None` past the last.
 #[inline(always)]
-fn trace_tile<L: Lanes>(
+fn primary_chunk<L: Lanes>(
     job: &StripJob,
-    ws: &mut Workspace,
-    out: &mut [Color],
-    (x0, x1): (u32, u32),
-    film: Film,
-    stats: &mut RayStats,
-) {
-    let cam = job.camera;
-    let lane_offsets: [f32; N] = std::array::from_fn(|i| i as f32);
-    ws.media.clear();
-    ws.media.push(MediumStack::default());
-    ws.next.clear();
-    let tile_w = (x1 - x0) as usize;
-    let rays_left = tile_w * (job.y1 - job.y0) as usize * TILE_RAYS_PER_PIXEL;
-    ws.next.limit = rays_left;
-    // Depth 0: primary rays, made and traced sixteen at a time.
-    for y in job.y0..job.y1 {
-        let row = (y - job.y0) * job.width;
-        let mut x = x0;
-        while x < x1 {
-            let n = (x1 - x).min(N as u32);
-            let i = L::splat(x as f32) + L::from_array(lane_offsets);
-            let mut time = [0.0f32; N];
-            let (o, d) = match film {
-                Film::Jitter(sx, sy) => {
-                    // `Camera::ray`: u = 2(i + sx)/W − 1, v = 1 − 2(j + sy)/H.
-                    let v = L::splat(1.0 - 2.0 * (y as f32 + sy) * cam.inv_height);
-                    let u = L::splat(2.0) * (i + L::splat(sx)) * L::splat(cam.inv_width)
-                        - L::splat(1.0);
-                    let dir = (V3::splat(cam.forward) + V3::splat(cam.right).scale(u))
-                        + V3::splat(cam.up).scale(v);
-                    (V3::splat(cam.origin), dir.normalize())
-                }
-                Film::Sample { k, n: spp, lens } => {
-                    let first = (y - job.y0) as usize * tile_w + (x - x0) as usize;
-                    let sample = |lane: usize| {
-                        let lane = lane.min(n as usize - 1);
-                        ws.samples[(first + lane) * spp + k]
-                    };
-                    if lens {
-                        // The thin lens or a shutter: `Camera::generate` itself, lane by lane.
-                        let timed = job.scene.sample_dims().time;
-                        let rays: [Ray; N] = std::array::from_fn(|lane| {
-                            let px = x + lane.min(n as usize - 1) as u32;
-                            job.scene.camera.generate(px, y, &sample(lane), timed)
-                        });
-                        time = rays.map(|r| r.time);
-                        (
-                            v3_lanes(&rays.map(|r| r.origin)),
-                            v3_lanes(&rays.map(|r| r.dir)),
-                        )
-                    } else {
-                        // `Camera::generate`'s pinhole arithmetic with each lane's offset.
-                        let sx = L::from_array(std::array::from_fn(|l| sample(l).film.0));
-                        let sy = L::from_array(std::array::from_fn(|l| sample(l).film.1));
-                        let yy = L::splat(y as f32);
-                        let u = L::splat(2.0) * (i + sx) * L::splat(cam.inv_width) - L::splat(1.0);
-                        let v =
-                            L::splat(1.0) - L::splat(2.0) * (yy + sy) * L::splat(cam.inv_height);
-                        let dir = (V3::splat(cam.forward) + V3::splat(cam.right).scale(u))
-                            + V3::splat(cam.up).scale(v);
-                        (V3::splat(cam.origin), dir.normalize())
-                    }
-                }
-            };
+    ws: &Workspace,
+    source: Source,
+    k: usize,
+) -> Option<(Chunk<L>, bool)> {
+    let (x0, x1, film) = match source {
+        Source::List => {
+            let rays = ws.rays.get(k * N..)?.get(..N.min(ws.rays.len() - k * N))?;
+            let n = rays.len();
+            if n == 0 {
+                return None;
+            }
+            let lanes: [Ray; N] = std::array::from_fn(|lane| rays[lane.min(n - 1)]);
             let chunk = Chunk {
-                o,
-                d,
+                o: v3_lanes(&lanes.map(|r| r.origin)),
+                d: v3_lanes(&lanes.map(|r| r.dir)),
                 weight: L::splat(1.0),
                 through: V3::splat(Vec3::ONE),
-                time,
-                pixel: std::array::from_fn(|k| row + (x - job.x0) + k as u32),
+                time: lanes.map(|r| r.time),
+                pixel: std::array::from_fn(|i| (k * N + i.min(n - 1)) as u32),
                 media: [0; N],
                 valid: L::Mask::from_bits((1 << n) - 1),
             };
-            stats.primary += n as u64;
-            let shared_apex = !matches!(film, Film::Sample { lens: true, .. });
-            trace_chunk(job, &chunk, 0, shared_apex, ws, out, stats);
-            x += n;
+            // Rays from a still pinhole share the eye.
+            let shared = !job.scene.camera.has_lens() && !job.scene.sample_dims().time;
+            return Some((chunk, shared));
         }
+        Source::Tile(x0, x1, film) => (x0, x1, film),
+    };
+    let per_row = (x1 - x0).div_ceil(N as u32) as usize;
+    let y = job.y0 + (k / per_row) as u32;
+    if y >= job.y1 {
+        return None;
     }
-    trace_deeper::<L>(job, ws, out, rays_left, stats);
+    let x = x0 + ((k % per_row) * N) as u32;
+    let cam = job.camera;
+    let tile_w = (x1 - x0) as usize;
+    let row = (y - job.y0) * job.width;
+    let n = (x1 - x).min(N as u32);
+    let lane_offsets: [f32; N] = std::array::from_fn(|i| i as f32);
+    let i = L::splat(x as f32) + L::from_array(lane_offsets);
+    let mut time = [0.0f32; N];
+    let (o, d) = match film {
+        Film::Jitter(sx, sy) => {
+            // `Camera::ray`: u = 2(i + sx)/W − 1, v = 1 − 2(j + sy)/H.
+            let v = L::splat(1.0 - 2.0 * (y as f32 + sy) * cam.inv_height);
+            let u = L::splat(2.0) * (i + L::splat(sx)) * L::splat(cam.inv_width) - L::splat(1.0);
+            let dir = (V3::splat(cam.forward) + V3::splat(cam.right).scale(u))
+                + V3::splat(cam.up).scale(v);
+            (V3::splat(cam.origin), dir.normalize())
+        }
+        Film::Sample { k, n: spp, lens } => {
+            let first = (y - job.y0) as usize * tile_w + (x - x0) as usize;
+            let sample = |lane: usize| {
+                let lane = lane.min(n as usize - 1);
+                ws.samples[(first + lane) * spp + k]
+            };
+            if lens {
+                // The thin lens or a shutter: `Camera::generate` itself, lane by lane.
+                let timed = job.scene.sample_dims().time;
+                let rays: [Ray; N] = std::array::from_fn(|lane| {
+                    let px = x + lane.min(n as usize - 1) as u32;
+                    job.scene.camera.generate(px, y, &sample(lane), timed)
+                });
+                time = rays.map(|r| r.time);
+                (
+                    v3_lanes(&rays.map(|r| r.origin)),
+                    v3_lanes(&rays.map(|r| r.dir)),
+                )
+            } else {
+                // `Camera::generate`'s pinhole arithmetic with each lane's offset.
+                let sx = L::from_array(std::array::from_fn(|l| sample(l).film.0));
+                let sy = L::from_array(std::array::from_fn(|l| sample(l).film.1));
+                let yy = L::splat(y as f32);
+                let u = L::splat(2.0) * (i + sx) * L::splat(cam.inv_width) - L::splat(1.0);
+                let v = L::splat(1.0) - L::splat(2.0) * (yy + sy) * L::splat(cam.inv_height);
+                let dir = (V3::splat(cam.forward) + V3::splat(cam.right).scale(u))
+                    + V3::splat(cam.up).scale(v);
+                (V3::splat(cam.origin), dir.normalize())
+            }
+        }
+    };
+    let chunk = Chunk {
+        o,
+        d,
+        weight: L::splat(1.0),
+        through: V3::splat(Vec3::ONE),
+        time,
+        pixel: std::array::from_fn(|k| row + (x - job.x0) + k as u32),
+        media: [0; N],
+        valid: L::Mask::from_bits((1 << n) - 1),
+    };
+    let shared = !matches!(film, Film::Sample { lens: true, .. });
+    Some((chunk, shared))
 }
 
-/// The camera rays of [`Workspace::rays`] as one wavefront, ray `k`'s radiance to `out[k]`
-/// ([`Primary::Rays`]).
+/// One wavefront: the camera rays of `source` made and traced sixteen at a time, then
+/// each depth's batch that the previous one left, until none is left (or the wavefront's
+/// rays, [`TILE_RAYS_PER_PIXEL`] a camera ray, are spent). The one place
+/// [`trace_chunk`] is called from.
 #[inline(always)]
-fn trace_list<L: Lanes>(
+fn trace_wave<L: Lanes>(
     job: &StripJob,
     ws: &mut Workspace,
     out: &mut [Color],
+    source: Source,
     stats: &mut RayStats,
 ) {
     ws.media.clear();
     ws.media.push(MediumStack::default());
     ws.next.clear();
-    let rays = std::mem::take(&mut ws.rays);
-    let rays_left = rays.len() * TILE_RAYS_PER_PIXEL;
+    let cameras = match source {
+        Source::Tile(x0, x1, _) => (x1 - x0) as usize * (job.y1 - job.y0) as usize,
+        Source::List => ws.rays.len(),
+    };
+    let mut rays_left = cameras * TILE_RAYS_PER_PIXEL;
     ws.next.limit = rays_left;
-    // Rays from a still pinhole share the eye.
-    let shared_apex = !job.scene.camera.has_lens() && !job.scene.sample_dims().time;
-    for (k, chunk) in rays.chunks(N).enumerate() {
-        let n = chunk.len();
-        let ray = |lane: usize| chunk[lane.min(n - 1)];
-        let lanes: [Ray; N] = std::array::from_fn(ray);
-        let c = Chunk {
-            o: v3_lanes(&lanes.map(|r| r.origin)),
-            d: v3_lanes(&lanes.map(|r| r.dir)),
-            weight: L::splat(1.0),
-            through: V3::splat(Vec3::ONE),
-            time: lanes.map(|r| r.time),
-            pixel: std::array::from_fn(|i| (k * N + i.min(n - 1)) as u32),
-            media: [0; N],
-            valid: L::Mask::from_bits((1 << n) - 1),
+    let (mut depth, mut k) = (0, 0);
+    loop {
+        let next = if depth == 0 {
+            primary_chunk::<L>(job, ws, source, k)
+        } else {
+            (k < ws.current.len().div_ceil(N)).then(|| (ws.current.chunk::<L>(k), false))
         };
-        stats.primary += n as u64;
-        trace_chunk(job, &c, 0, shared_apex, ws, out, stats);
-    }
-    ws.rays = rays;
-    trace_deeper::<L>(job, ws, out, rays_left, stats);
-}
-
-/// Depths 1 and on: the batch the previous one left, until none is left (or the tile's
-/// `rays_left` are spent).
-#[inline(always)]
-fn trace_deeper<L: Lanes>(
-    job: &StripJob,
-    ws: &mut Workspace,
-    out: &mut [Color],
-    mut rays_left: usize,
-    stats: &mut RayStats,
-) {
-    let mut depth = 1;
-    while ws.next.len() > 0 {
-        rays_left = rays_left.saturating_sub(ws.next.len());
-        std::mem::swap(&mut ws.current, &mut ws.next);
-        ws.next.clear();
-        ws.next.limit = rays_left;
-        let chunks = ws.current.len().div_ceil(N);
-        for k in 0..chunks {
-            let chunk = ws.current.chunk::<L>(k);
-            trace_chunk(job, &chunk, depth, false, ws, out, stats);
+        let Some((chunk, shared_apex)) = next else {
+            // This depth is done: the next one traces the batch it left.
+            if ws.next.len() == 0 {
+                break;
+            }
+            rays_left = rays_left.saturating_sub(ws.next.len());
+            std::mem::swap(&mut ws.current, &mut ws.next);
+            ws.next.clear();
+            ws.next.limit = rays_left;
+            (depth, k) = (depth + 1, 0);
+            continue;
+        };
+        if depth == 0 {
+            stats.primary += chunk.valid.bits().count_ones() as u64;
         }
-        depth += 1;
+        trace_chunk(job, &chunk, depth, shared_apex, ws, out, stats);
+        k += 1;
     }
 }
