@@ -361,6 +361,9 @@ pub struct Scene {
     dims: Dims,
     accel: Accel,
     bounds: Aabb,
+    /// `bounds` padded: the box a ray must cross to meet an accelerator item (the batched
+    /// queries skip the accelerator for the rays that miss it).
+    root: Aabb,
     spawn_scale: f32,
 }
 
@@ -452,6 +455,7 @@ impl Scene {
             dims,
             accel,
             bounds: all,
+            root: if all.is_empty() { all } else { all.padded() },
             spawn_scale,
         })
     }

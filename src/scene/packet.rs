@@ -31,6 +31,17 @@ fn packet_rays(rays: &[Ray], t_max: &[f32]) -> [TriangleRay; PACKET] {
     out
 }
 
+/// The next float above `t > 0` (`f32::next_up`, which needs Rust 1.86); infinity stays.
+#[inline]
+fn next_up(t: f32) -> f32 {
+    debug_assert!(t > 0.0);
+    if t.is_finite() {
+        f32::from_bits(t.to_bits() + 1)
+    } else {
+        t
+    }
+}
+
 /// The lanes of a mask, lowest first.
 #[inline]
 fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
@@ -61,52 +72,77 @@ impl Scene {
     ) {
         let n = rays.len();
         assert!(n <= PACKET && t_max.len() == n && out.len() == n);
-        let tr = packet_rays(rays, t_max);
-        let mut best: [Option<(u32, ShapeHit)>; PACKET] = [None; PACKET];
-        let mut found = [crate::accel::Closest {
-            t: 0.0,
-            triangle: None,
-        }; PACKET];
         let prims = &self.primitives;
-        let start = self.moving_start;
-        self.accel.closest_packet(
-            &tr[..n],
-            tracing,
-            &mut found[..n],
-            stats,
-            |item, lanes, tm| {
-                let mut closer = 0;
-                let i = item as usize;
-                for k in bits(lanes) {
-                    let hit = if i < start {
-                        prims[i].intersect(&rays[k], tm[k])
-                    } else {
-                        self.intersect_moving(i, &rays[k], tm[k])
-                    };
-                    if let Some(h) = hit {
-                        tm[k] = h.t;
-                        best[k] = Some((item, h));
-                        closer |= 1 << k;
-                    }
-                }
-                closer
-            },
-        );
+        let mut best: [Option<(u32, ShapeHit)>; PACKET] = [None; PACKET];
+        // The planes first, each ray's closest of them bounding its walk: a ray that meets
+        // the floor before the bounded items' box does not enter the accelerator. The walk
+        // reaches one ulp past the plane, so that the accelerator's item wins an exact tie
+        // as in `Scene::intersect` (which tests the planes after it, strictly closer).
+        let mut reach = [0.0f32; PACKET];
         for k in 0..n {
-            let c = found[k];
-            if let Some(h) = c.triangle {
-                // Found by a triangle block: the scalar test's own t, u, v.
-                best[k] = Some((h.item, ShapeHit::barycentric(c.t, h.u, h.v)));
-            }
-            let ray = &rays[k];
-            let mut t = c.t;
+            let mut t = t_max[k];
             for (i, p) in prims.iter().enumerate().skip(self.items) {
                 stats.primitive_tests += 1;
-                if let Some(hit) = p.intersect(ray, t) {
+                if let Some(hit) = p.intersect(&rays[k], t) {
                     t = hit.t;
                     best[k] = Some((i as u32, hit));
                 }
             }
+            reach[k] = if best[k].is_some() { next_up(t) } else { t };
+        }
+        // The rays whose reach crosses the items' box, side by side for the accelerator.
+        let (index, left) = self.entering(rays, &reach);
+        if left > 0 {
+            let mut r = [Ray::new(Vec3::ZERO, Vec3::ZERO); PACKET];
+            let mut tm = [0.0f32; PACKET];
+            for j in 0..left {
+                r[j] = rays[index[j]];
+                tm[j] = reach[index[j]];
+            }
+            let tr = packet_rays(&r[..left], &tm[..left]);
+            let mut found = [crate::accel::Closest {
+                t: 0.0,
+                triangle: None,
+            }; PACKET];
+            let mut near: [Option<(u32, ShapeHit)>; PACKET] = [None; PACKET];
+            let start = self.moving_start;
+            let r = &r;
+            self.accel.closest_packet(
+                &tr[..left],
+                tracing,
+                &mut found[..left],
+                stats,
+                |item, lanes, tm| {
+                    let mut closer = 0;
+                    let i = item as usize;
+                    for j in bits(lanes) {
+                        let hit = if i < start {
+                            prims[i].intersect(&r[j], tm[j])
+                        } else {
+                            self.intersect_moving(i, &r[j], tm[j])
+                        };
+                        if let Some(h) = hit {
+                            tm[j] = h.t;
+                            near[j] = Some((item, h));
+                            closer |= 1 << j;
+                        }
+                    }
+                    closer
+                },
+            );
+            for j in 0..left {
+                let c = found[j];
+                if let Some(h) = c.triangle {
+                    // Found by a triangle block: the scalar test's own t, u, v.
+                    near[j] = Some((h.item, ShapeHit::barycentric(c.t, h.u, h.v)));
+                }
+                if near[j].is_some() {
+                    best[index[j]] = near[j];
+                }
+            }
+        }
+        for k in 0..n {
+            let ray = &rays[k];
             out[k] = match best[k] {
                 Some(_) if !ray.is_finite() => None,
                 Some((i, hit)) if self.is_transparent(i) => Some(
@@ -116,6 +152,27 @@ impl Scene {
                 b => b,
             };
         }
+    }
+
+    /// The rays of `rays` whose stretch `(0, reach[k])` crosses the box of the
+    /// accelerator's items (padded, so rounding cannot drop a ray that hits an item): their
+    /// indices, in order, and how many.
+    #[inline]
+    fn entering(&self, rays: &[Ray], reach: &[f32]) -> ([usize; PACKET], usize) {
+        let mut index = [0usize; PACKET];
+        let mut left = 0;
+        for (k, ray) in rays.iter().enumerate() {
+            if reach[k] > 0.0
+                && self
+                    .root
+                    .hit_interval(ray, ray.dir.recip(), 0.0, reach[k])
+                    .is_some()
+            {
+                index[left] = k;
+                left += 1;
+            }
+        }
+        (index, left)
     }
 
     /// Which of `rays` (at most [`PACKET`]; ray `k` with `0 < t < t_max[k]`) something
@@ -140,15 +197,13 @@ impl Scene {
                 }
             }
         }
-        // The rays left, side by side, for the accelerator.
-        let mut index = [0usize; PACKET];
-        let mut left = 0;
+        // The rays left whose stretch crosses the items' box, side by side for the
+        // accelerator (a blocked ray's reach is empty).
+        let mut reach = [0.0f32; PACKET];
         for k in 0..n {
-            if blocked >> k & 1 == 0 {
-                index[left] = k;
-                left += 1;
-            }
+            reach[k] = if blocked >> k & 1 == 0 { t_max[k] } else { 0.0 };
         }
+        let (index, left) = self.entering(rays, &reach[..n]);
         if left > 0 {
             let mut r = [Ray::new(Vec3::ZERO, Vec3::ZERO); PACKET];
             let mut tm = [0.0f32; PACKET];

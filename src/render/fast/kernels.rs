@@ -1473,27 +1473,36 @@ pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Col
     let end = job.x0 + job.width;
     let scene = job.scene;
     let s = &scene.settings;
-    let n = match job.primary {
+    let mut splats = ws.splats.take();
+    let dims = scene.sample_dims();
+    // One sample a pixel without a lens or a shutter: every sampler puts it at the pixel's
+    // centre, where the jitter path puts its ray by the same arithmetic (no samples drawn).
+    let primary = match job.primary {
+        Primary::Scene if s.samples <= 1 && splats.is_none() && !dims.lens && !dims.time => {
+            Primary::Jitter(0.5, 0.5)
+        }
+        p => p,
+    };
+    let n = match primary {
         Primary::Scene => s.samples.max(1),
         _ => 1,
     };
-    let mut splats = ws.splats.take();
     let mut scratch = std::mem::take(&mut ws.scratch);
     let mut x0 = job.x0;
     // [`Primary::Rays`]: one wavefront over the list, the strip's columns unused.
-    let mut list = job.primary == Primary::Rays;
+    let mut list = primary == Primary::Rays;
     while x0 < end || list {
         list = false;
-        let x1 = match job.primary {
+        let x1 = match primary {
             Primary::Rays => end,
             _ => (x0 + TILE_W).min(end),
         };
-        if job.primary == Primary::Scene {
+        if primary == Primary::Scene {
             gather_samples(job, ws, (x0, x1), n);
             scratch.resize(out.len(), Color::ZERO);
         }
         for k in 0..n as usize {
-            let (source, target) = match job.primary {
+            let (source, target) = match primary {
                 Primary::Jitter(sx, sy) => (Source::Tile(x0, x1, Film::Jitter(sx, sy)), &mut *out),
                 Primary::Rays => (Source::List, &mut *out),
                 Primary::Scene => {
@@ -1507,7 +1516,7 @@ pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Col
                 }
             };
             trace_wave::<L>(job, ws, target, source, &mut stats);
-            if job.primary == Primary::Scene {
+            if primary == Primary::Scene {
                 add_sample(
                     job,
                     ws,
@@ -1519,7 +1528,7 @@ pub fn render_strip<L: Lanes>(job: &StripJob, ws: &mut Workspace, out: &mut [Col
                 );
             }
         }
-        if job.primary == Primary::Scene && splats.is_none() {
+        if primary == Primary::Scene && splats.is_none() {
             // `render_pixel`: the sum (from zero, which adds nothing) over the count.
             for y in job.y0..job.y1 {
                 let row = ((y - job.y0) * job.width) as usize;
