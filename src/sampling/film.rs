@@ -29,14 +29,21 @@ impl Image {
         self.pixels[y as usize * w + x as usize] = c;
     }
 
-    /// 8-bit sRGB-encoded RGB, clamped to [0, 1] first.
+    /// 8-bit sRGB-encoded RGB, clamped to [0, 1] first. In parallel: a `powf` per
+    /// channel made it a third of a 1080p lecture render's wall time on one thread.
     pub fn to_srgb8(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(self.pixels.len() * 3);
-        for c in &self.pixels {
-            for v in c.to_array() {
-                out.push(encode_srgb(v));
-            }
-        }
+        use rayon::prelude::*;
+        const PIXELS: usize = 16 * 1024;
+        let mut out = vec![0u8; self.pixels.len() * 3];
+        out.par_chunks_mut(3 * PIXELS)
+            .zip(self.pixels.par_chunks(PIXELS))
+            .for_each(|(bytes, pixels)| {
+                for (rgb, c) in bytes.chunks_exact_mut(3).zip(pixels) {
+                    for (b, v) in rgb.iter_mut().zip(c.to_array()) {
+                        *b = encode_srgb(v);
+                    }
+                }
+            });
         out
     }
 }

@@ -54,6 +54,61 @@ pub const COINCIDENT: f32 = 1.0 / 65536.0;
 
 /// The largest coordinate magnitude among the bounded objects, the camera and the planes'
 /// points: rounding errors of hit points scale with it.
+/// Per primitive of `prims`: whether it is transparent and an opaque primitive may come
+/// within `margin` of it (their boxes, the transparent one grown by `margin`, overlap, or a
+/// plane passes within `margin` of that box). `boxes[i]` bounds item `i` over the shutter;
+/// the primitives past them are the unbounded ones. A hit on any other primitive cannot have an
+/// opaque surface within the rule's stretch, so the rule skips it. Pairs beyond a budget
+/// are not examined: every transparent primitive is then taken as near (the rule's query
+/// is always right, only slower).
+fn coincidence_table(
+    prims: &[Primitive],
+    boxes: &[Aabb],
+    materials: &[Material],
+    margin: f32,
+) -> Vec<bool> {
+    let transparent = |p: &Primitive| {
+        materials
+            .get(p.material as usize)
+            .is_some_and(Material::is_transparent)
+    };
+    let flags: Vec<bool> = prims.iter().map(transparent).collect();
+    let glass = flags.iter().filter(|&&t| t).count();
+    if glass == 0 || glass * (prims.len() - glass) > 1 << 22 {
+        return flags;
+    }
+    let opaque: Vec<usize> = (0..prims.len()).filter(|&i| !flags[i]).collect();
+    (0..prims.len())
+        .map(|i| {
+            let Some(b) = boxes.get(i).filter(|_| flags[i]) else {
+                // Opaque, or an unbounded transparent surface: the rule as it is.
+                return flags[i];
+            };
+            let grown = Aabb {
+                min: b.min - Vec3::splat(margin),
+                max: b.max + Vec3::splat(margin),
+            }
+            .padded();
+            opaque.iter().any(|&o| match (boxes.get(o), &prims[o]) {
+                (Some(ob), _) => ob.min.cmple(grown.max).all() && grown.min.cmple(ob.max).all(),
+                (
+                    None,
+                    Primitive {
+                        shape: crate::geometry::Shape::Plane(pl),
+                        transform: None,
+                        ..
+                    },
+                ) => {
+                    // Near unless the whole box lies beyond `margin` on one side.
+                    let r = (grown.extent() * 0.5).dot(pl.normal.abs());
+                    (grown.center() - pl.point).dot(pl.normal).abs() <= r + margin
+                }
+                _ => true,
+            })
+        })
+        .collect()
+}
+
 fn spawn_scale(bounds: &Aabb, camera: &crate::camera::CameraDesc, planes: &[Primitive]) -> f32 {
     let mut s = camera
         .position
@@ -364,6 +419,9 @@ pub struct Scene {
     /// `bounds` padded: the box a ray must cross to meet an accelerator item (the batched
     /// queries skip the accelerator for the rays that miss it).
     root: Aabb,
+    /// Per primitive: transparent, with an opaque surface that may come within
+    /// [`COINCIDENT`] of it (`coincidence_table`); only these pay the rule's second query.
+    near_opaque: Vec<bool>,
     spawn_scale: f32,
 }
 
@@ -428,6 +486,8 @@ impl Scene {
         let spawn_scale = spawn_scale(&all, &desc.camera, &unbounded);
         bounded.extend(unbounded);
         let absorption = absorption_table(&bounded, &materials, object_names.len());
+        let margin = 2.0 * COINCIDENT * spawn_scale;
+        let near_opaque = coincidence_table(&bounded, &bounds, &materials, margin);
         let dims = Dims {
             lens: camera.has_lens(),
             time: camera.is_moving() || !moving.is_empty(),
@@ -456,6 +516,7 @@ impl Scene {
             accel,
             bounds: all,
             root: if all.is_empty() { all } else { all.padded() },
+            near_opaque,
             spawn_scale,
         })
     }
@@ -548,10 +609,17 @@ impl Scene {
         stats: &mut TraversalStats,
     ) -> Option<SurfaceInteraction> {
         let hit = self.nearest(ray, t_max, stats, |_| true)?;
-        if !self.is_transparent(hit.primitive) {
+        if !self.near_opaque(hit.primitive) {
             return Some(hit);
         }
         Some(self.opaque_beside(ray, &hit, t_max, stats).unwrap_or(hit))
+    }
+
+    /// Whether primitive `i` is transparent with an opaque surface that may come within
+    /// [`COINCIDENT`] of it: the only ones for which the rule looks beside a hit.
+    #[inline]
+    pub(crate) fn near_opaque(&self, i: u32) -> bool {
+        self.near_opaque.get(i as usize).copied().unwrap_or(false)
     }
 
     /// Whether primitive `i`'s material is transparent.
@@ -588,7 +656,7 @@ impl Scene {
         t_max: f32,
         stats: &mut TraversalStats,
     ) -> Option<(u32, crate::geometry::ShapeHit)> {
-        if !self.is_transparent(prim) {
+        if !self.near_opaque(prim) {
             return None;
         }
         self.opaque_near(ray, t, t_max, stats)
@@ -842,5 +910,62 @@ impl Scene {
 
     pub fn shape_of(&self, hit: &SurfaceInteraction) -> &Shape {
         &self.primitives[hit.primitive as usize].shape
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A glass sphere floating over a floor, a glass box flush on it, and a glass sphere
+    /// resting in a matte cube's corner: which of them the coincident rule must examine.
+    #[test]
+    fn only_glass_that_an_opaque_surface_reaches_is_near_opaque() {
+        let text = r#"
+[camera]
+position = [0.0, 2.0, -5.0]
+look_at = [0.0, 0.5, 0.0]
+[materials.glass]
+transmission = 0.9
+ior = 1.5
+[[lights]]
+type = "point"
+position = [0.0, 5.0, -5.0]
+[[objects]]
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+[[objects]]
+type = "sphere"
+center = [-2.0, 1.5, 0.0]
+radius = 0.5
+material = "glass"
+[[objects]]
+type = "box"
+min = [-0.5, 0.0, -0.5]
+max = [0.5, 1.0, 0.5]
+material = "glass"
+[[objects]]
+type = "box"
+min = [1.0, 3.0, 0.0]
+max = [2.0, 4.0, 1.0]
+[[objects]]
+type = "sphere"
+center = [2.5, 4.5, 1.5]
+radius = 0.5
+material = "glass"
+"#;
+        let desc = crate::io::scene_file::parse_scene(text, std::path::Path::new("t.toml"))
+            .expect("scene parses");
+        let scene = Scene::build(desc).expect("scene builds");
+        let near = |object: u32| {
+            let i = scene.primitives.iter().position(|p| p.object == object);
+            scene.near_opaque(i.expect("the object has a primitive") as u32)
+        };
+        assert!(!near(0), "an opaque plane is not glass");
+        assert!(!near(1), "the floating sphere: the floor is 1 below it");
+        assert!(near(2), "the box stands on the floor");
+        assert!(!near(3), "an opaque box is not glass");
+        assert!(near(4), "the sphere's box touches the cube's corner");
     }
 }

@@ -145,7 +145,7 @@ impl Scene {
             let ray = &rays[k];
             out[k] = match best[k] {
                 Some(_) if !ray.is_finite() => None,
-                Some((i, hit)) if self.is_transparent(i) => Some(
+                Some((i, hit)) if self.near_opaque(i) => Some(
                     self.coincident_hit(ray, i, hit.t, t_max[k], stats)
                         .unwrap_or((i, hit)),
                 ),
