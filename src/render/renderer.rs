@@ -16,7 +16,7 @@
 
 use super::TILE;
 use super::adaptive::{self, AdaptiveStats};
-use super::splat::{Splats, resolve};
+use super::splat::{RegionSums, Splats};
 use super::{MediumStack, RayStats, Whitted};
 use crate::math::Color;
 use crate::sampling::{Image, sampler};
@@ -187,7 +187,7 @@ fn render_in_pool(
     let mut stats = RayStats::default();
     let mut complete = true;
     let mut adaptive = None;
-    let mut film: Vec<[i64; 4]> = Vec::new();
+    let mut film = RegionSums::new(region);
     for r in results {
         let Some((x0, y0, out, s)) = r else {
             complete = false;
@@ -203,25 +203,15 @@ fn render_in_pool(
                 place(&mut image, x0 - rx0, y0 - ry0, tw, pixels);
             }
             TileOut::Splats(sp) => {
-                if film.is_empty() {
-                    film = vec![[0; 4]; rw as usize * rh as usize];
-                }
-                sp.add_to(&mut film, region);
+                film.add(&sp);
             }
             TileOut::AdaptiveSplats(sp, a) => {
                 *adaptive.get_or_insert_with(AdaptiveStats::default) += a;
-                if film.is_empty() {
-                    film = vec![[0; 4]; rw as usize * rh as usize];
-                }
-                sp.add_to(&mut film, region);
+                film.add(&sp);
             }
         }
     }
-    if !film.is_empty() {
-        for (p, acc) in image.pixels.iter_mut().zip(&film) {
-            *p = resolve(acc);
-        }
-    }
+    film.resolve_into(&mut image);
     RenderOutput {
         image,
         stats,

@@ -17,7 +17,7 @@ fn fixed(v: f32) -> i64 {
     (v as f64 * FIXED) as i64
 }
 
-pub(crate) fn resolve(acc: &[i64; 4]) -> Color {
+fn resolve(acc: &[i64; 4]) -> Color {
     if acc[3] <= 0 {
         return Color::ZERO;
     }
@@ -27,6 +27,38 @@ pub(crate) fn resolve(acc: &[i64; 4]) -> Color {
         (acc[1] as f64 / wsum) as f32,
         (acc[2] as f64 / wsum) as f32,
     )
+}
+
+/// The sums the splats of many tiles leave in a region of the image (made when the first
+/// arrives), resolved to the region's pixels at the end.
+pub(crate) struct RegionSums {
+    region: (u32, u32, u32, u32),
+    sums: Vec<[i64; 4]>,
+}
+
+impl RegionSums {
+    pub(crate) fn new(region: (u32, u32, u32, u32)) -> RegionSums {
+        RegionSums {
+            region,
+            sums: Vec::new(),
+        }
+    }
+
+    pub(crate) fn add(&mut self, splats: &Splats) {
+        let (x0, y0, x1, y1) = self.region;
+        if self.sums.is_empty() {
+            self.sums = vec![[0; 4]; (x1 - x0) as usize * (y1 - y0) as usize];
+        }
+        splats.add_to(&mut self.sums, self.region);
+    }
+
+    /// Each pixel of `image` (the region's size) that splats reached, as their weighted
+    /// mean; nothing when none arrived.
+    pub(crate) fn resolve_into(&self, image: &mut crate::sampling::Image) {
+        for (p, acc) in image.pixels.iter_mut().zip(&self.sums) {
+            *p = resolve(acc);
+        }
+    }
 }
 
 /// Weighted radiance and weight sums over a rectangle of the image: a tile grown by the

@@ -91,14 +91,13 @@ impl Scene {
             reach[k] = if best[k].is_some() { next_up(t) } else { t };
         }
         // The rays whose reach crosses the items' box, side by side for the accelerator.
-        let (index, left) = self.entering(rays, &reach);
+        let Entering {
+            index,
+            rays: r,
+            reach: tm,
+            n: left,
+        } = self.entering(rays, &reach[..n]);
         if left > 0 {
-            let mut r = [Ray::new(Vec3::ZERO, Vec3::ZERO); PACKET];
-            let mut tm = [0.0f32; PACKET];
-            for j in 0..left {
-                r[j] = rays[index[j]];
-                tm[j] = reach[index[j]];
-            }
             let tr = packet_rays(&r[..left], &tm[..left]);
             let mut found = [crate::accel::Closest {
                 t: 0.0,
@@ -155,26 +154,41 @@ impl Scene {
     }
 
     /// The rays of `rays` whose stretch `(0, reach[k])` crosses the box of the
-    /// accelerator's items (padded, so rounding cannot drop a ray that hits an item): their
-    /// indices, in order, and how many.
+    /// accelerator's items (padded, so rounding cannot drop a ray that hits an item), side
+    /// by side with their reach, for the accelerator.
     #[inline]
-    fn entering(&self, rays: &[Ray], reach: &[f32]) -> ([usize; PACKET], usize) {
-        let mut index = [0usize; PACKET];
-        let mut left = 0;
-        for (k, ray) in rays.iter().enumerate() {
-            if reach[k] > 0.0
+    fn entering(&self, rays: &[Ray], reach: &[f32]) -> Entering {
+        let mut e = Entering {
+            index: [0; PACKET],
+            rays: [Ray::new(Vec3::ZERO, Vec3::ZERO); PACKET],
+            reach: [0.0; PACKET],
+            n: 0,
+        };
+        for (k, (ray, &t)) in rays.iter().zip(reach).enumerate() {
+            if t > 0.0
                 && self
                     .root
-                    .hit_interval(ray, ray.dir.recip(), 0.0, reach[k])
+                    .hit_interval(ray, ray.dir.recip(), 0.0, t)
                     .is_some()
             {
-                index[left] = k;
-                left += 1;
+                (e.index[e.n], e.rays[e.n], e.reach[e.n]) = (k, *ray, t);
+                e.n += 1;
             }
         }
-        (index, left)
+        e
     }
+}
 
+/// [`Scene::entering`]'s answer: the first `n` of `rays` and `reach` are the rays that
+/// enter the items' box and their reach; `index` says which of the packet's rays each is.
+struct Entering {
+    index: [usize; PACKET],
+    rays: [Ray; PACKET],
+    reach: [f32; PACKET],
+    n: usize,
+}
+
+impl Scene {
     /// Which of `rays` (at most [`PACKET`]; ray `k` with `0 < t < t_max[k]`) something
     /// blocks: bit `k` set as [`Scene::occluded`] answers for `rays[k]`.
     pub fn occluded_packet(
@@ -203,14 +217,13 @@ impl Scene {
         for k in 0..n {
             reach[k] = if blocked >> k & 1 == 0 { t_max[k] } else { 0.0 };
         }
-        let (index, left) = self.entering(rays, &reach[..n]);
+        let Entering {
+            index,
+            rays: r,
+            reach: tm,
+            n: left,
+        } = self.entering(rays, &reach[..n]);
         if left > 0 {
-            let mut r = [Ray::new(Vec3::ZERO, Vec3::ZERO); PACKET];
-            let mut tm = [0.0f32; PACKET];
-            for j in 0..left {
-                r[j] = rays[index[j]];
-                tm[j] = t_max[index[j]];
-            }
             let tr = packet_rays(&r[..left], &tm[..left]);
             let start = self.moving_start;
             let r = &r;

@@ -9,7 +9,7 @@ use crate::math::Color;
 use crate::render::RayStats;
 use crate::render::adaptive::{self, Adaptive, AdaptiveStats};
 use crate::render::integrator::finite_radiance;
-use crate::render::splat::{Splats, resolve};
+use crate::render::splat::{RegionSums, Splats};
 use crate::sampling::Image;
 use crate::scene::Scene;
 use crate::simd::Cpu;
@@ -70,22 +70,20 @@ pub(super) fn render_filtered<'a>(
             splats.map(|sp| (sp, rays))
         })
         .collect();
-    let mut film = vec![[0i64; 4]; pixels];
+    let mut film = RegionSums::new(region);
     let mut rays = RayStats::default();
     let mut complete = true;
     for r in results {
         match r {
             Some((sp, r)) => {
-                sp.add_to(&mut film, region);
+                film.add(&sp);
                 rays += r;
             }
             None => complete = false,
         }
     }
     let mut image = Image::new(rw, rh);
-    for (p, acc) in image.pixels.iter_mut().zip(&film) {
-        *p = resolve(acc);
-    }
+    film.resolve_into(&mut image);
     SceneRender {
         image,
         rays,
@@ -150,7 +148,7 @@ pub(super) fn render_adaptive<'a>(
         })
         .collect();
     let mut image = Image::new(rw, rh);
-    let mut film: Vec<[i64; 4]> = Vec::new();
+    let mut film = RegionSums::new(region);
     let mut rays = RayStats::default();
     let mut counts = AdaptiveStats::default();
     let mut complete = true;
@@ -169,18 +167,11 @@ pub(super) fn render_adaptive<'a>(
                 }
             }
             TileOut::Splats(sp) => {
-                if film.is_empty() {
-                    film = vec![[0; 4]; (rw * rh) as usize];
-                }
-                sp.add_to(&mut film, region);
+                film.add(&sp);
             }
         }
     }
-    if !film.is_empty() {
-        for (p, acc) in image.pixels.iter_mut().zip(&film) {
-            *p = resolve(acc);
-        }
-    }
+    film.resolve_into(&mut image);
     SceneRender {
         image,
         rays,
