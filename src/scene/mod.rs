@@ -54,19 +54,56 @@ pub const COINCIDENT: f32 = 1.0 / 65536.0;
 
 /// The largest coordinate magnitude among the bounded objects, the camera and the planes'
 /// points: rounding errors of hit points scale with it.
-/// Per primitive of `prims`: whether it is transparent and an opaque primitive may come
-/// within `margin` of it (their boxes, the transparent one grown by `margin`, overlap, or a
+/// Where the coincident rule must look beside a hit on one primitive.
+#[derive(Clone, Debug)]
+enum Near {
+    /// Opaque, or no opaque surface comes within the margin: never.
+    Never,
+    /// Only where the hit point lies in one of these reaches of opaque neighbours.
+    Within(Box<[Reach]>),
+    /// Always (an unbounded glass surface, or more pairs than the table examines).
+    Always,
+}
+
+/// Where an opaque neighbour may come within the margin of a point: its box grown by the
+/// margin, or the slab of a plane `|(p − point) · normal| ≤ margin`.
+#[derive(Clone, Copy, Debug)]
+enum Reach {
+    Box(Aabb),
+    Slab {
+        point: Vec3,
+        normal: Vec3,
+        margin: f32,
+    },
+}
+
+impl Reach {
+    #[inline]
+    fn holds(&self, p: Vec3) -> bool {
+        match *self {
+            Reach::Box(b) => b.min.cmple(p).all() && p.cmple(b.max).all(),
+            Reach::Slab {
+                point,
+                normal,
+                margin,
+            } => (p - point).dot(normal).abs() <= margin,
+        }
+    }
+}
+
+/// Per primitive of `prims`: where an opaque primitive may come within `margin` of it, if
+/// it is transparent (their boxes, the transparent one grown by `margin`, overlap, or a
 /// plane passes within `margin` of that box). `boxes[i]` bounds item `i` over the shutter;
-/// the primitives past them are the unbounded ones. A hit on any other primitive cannot have an
-/// opaque surface within the rule's stretch, so the rule skips it. Pairs beyond a budget
-/// are not examined: every transparent primitive is then taken as near (the rule's query
-/// is always right, only slower).
+/// the primitives past them are the unbounded ones. A hit elsewhere cannot have an opaque
+/// surface within the rule's stretch, so the rule skips it. Pairs beyond a budget are not
+/// examined: every transparent primitive is then [`Near::Always`] (the rule's query is
+/// always right, only slower).
 fn coincidence_table(
     prims: &[Primitive],
     boxes: &[Aabb],
     materials: &[Material],
     margin: f32,
-) -> Vec<bool> {
+) -> Vec<Near> {
     let transparent = |p: &Primitive| {
         materials
             .get(p.material as usize)
@@ -74,37 +111,60 @@ fn coincidence_table(
     };
     let flags: Vec<bool> = prims.iter().map(transparent).collect();
     let glass = flags.iter().filter(|&&t| t).count();
+    let all = |t: &bool| if *t { Near::Always } else { Near::Never };
     if glass == 0 || glass * (prims.len() - glass) > 1 << 22 {
-        return flags;
+        return flags.iter().map(all).collect();
     }
+    let grow = |b: &Aabb| {
+        Aabb {
+            min: b.min - Vec3::splat(margin),
+            max: b.max + Vec3::splat(margin),
+        }
+        .padded()
+    };
     let opaque: Vec<usize> = (0..prims.len()).filter(|&i| !flags[i]).collect();
     (0..prims.len())
         .map(|i| {
             let Some(b) = boxes.get(i).filter(|_| flags[i]) else {
                 // Opaque, or an unbounded transparent surface: the rule as it is.
-                return flags[i];
+                return all(&flags[i]);
             };
-            let grown = Aabb {
-                min: b.min - Vec3::splat(margin),
-                max: b.max + Vec3::splat(margin),
-            }
-            .padded();
-            opaque.iter().any(|&o| match (boxes.get(o), &prims[o]) {
-                (Some(ob), _) => ob.min.cmple(grown.max).all() && grown.min.cmple(ob.max).all(),
-                (
-                    None,
-                    Primitive {
-                        shape: crate::geometry::Shape::Plane(pl),
-                        transform: None,
-                        ..
-                    },
-                ) => {
-                    // Near unless the whole box lies beyond `margin` on one side.
-                    let r = (grown.extent() * 0.5).dot(pl.normal.abs());
-                    (grown.center() - pl.point).dot(pl.normal).abs() <= r + margin
+            let grown = grow(b);
+            let mut reach = Vec::new();
+            for &o in &opaque {
+                match (boxes.get(o), &prims[o]) {
+                    (Some(ob), _) => {
+                        if ob.min.cmple(grown.max).all() && grown.min.cmple(ob.max).all() {
+                            reach.push(Reach::Box(grow(ob)));
+                        }
+                    }
+                    (
+                        None,
+                        Primitive {
+                            shape: crate::geometry::Shape::Plane(pl),
+                            transform: None,
+                            ..
+                        },
+                    ) => {
+                        // Near unless the whole box lies beyond `margin` on one side.
+                        let r = (grown.extent() * 0.5).dot(pl.normal.abs());
+                        if (grown.center() - pl.point).dot(pl.normal).abs() <= r + margin {
+                            // Twice the margin: the hit point's own rounding.
+                            reach.push(Reach::Slab {
+                                point: pl.point,
+                                normal: pl.normal,
+                                margin: 2.0 * margin,
+                            });
+                        }
+                    }
+                    _ => return Near::Always,
                 }
-                _ => true,
-            })
+            }
+            if reach.is_empty() {
+                Near::Never
+            } else {
+                Near::Within(reach.into_boxed_slice())
+            }
         })
         .collect()
 }
@@ -419,9 +479,9 @@ pub struct Scene {
     /// `bounds` padded: the box a ray must cross to meet an accelerator item (the batched
     /// queries skip the accelerator for the rays that miss it).
     root: Aabb,
-    /// Per primitive: transparent, with an opaque surface that may come within
-    /// [`COINCIDENT`] of it (`coincidence_table`); only these pay the rule's second query.
-    near_opaque: Vec<bool>,
+    /// Per primitive: where an opaque surface may come within [`COINCIDENT`] of it, if it
+    /// is transparent (`coincidence_table`); only hits there pay the rule's second query.
+    near_opaque: Vec<Near>,
     spawn_scale: f32,
 }
 
@@ -609,7 +669,7 @@ impl Scene {
         stats: &mut TraversalStats,
     ) -> Option<SurfaceInteraction> {
         let hit = self.nearest(ray, t_max, stats, |_| true)?;
-        if !self.near_opaque(hit.primitive) {
+        if !self.may_meet_opaque(hit.primitive, ray.at(hit.t)) {
             return Some(hit);
         }
         Some(self.opaque_beside(ray, &hit, t_max, stats).unwrap_or(hit))
@@ -619,7 +679,18 @@ impl Scene {
     /// [`COINCIDENT`] of it: the only ones for which the rule looks beside a hit.
     #[inline]
     pub(crate) fn near_opaque(&self, i: u32) -> bool {
-        self.near_opaque.get(i as usize).copied().unwrap_or(false)
+        !matches!(self.near_opaque.get(i as usize), None | Some(Near::Never))
+    }
+
+    /// Whether a hit on primitive `i` at `p` may have an opaque surface within
+    /// [`COINCIDENT`] of it (false means the rule has nothing to find there).
+    #[inline]
+    fn may_meet_opaque(&self, i: u32, p: Vec3) -> bool {
+        match self.near_opaque.get(i as usize) {
+            None | Some(Near::Never) => false,
+            Some(Near::Always) => true,
+            Some(Near::Within(reach)) => reach.iter().any(|r| r.holds(p)),
+        }
     }
 
     /// Whether primitive `i`'s material is transparent.
@@ -656,7 +727,7 @@ impl Scene {
         t_max: f32,
         stats: &mut TraversalStats,
     ) -> Option<(u32, crate::geometry::ShapeHit)> {
-        if !self.near_opaque(prim) {
+        if !self.may_meet_opaque(prim, ray.at(t)) {
             return None;
         }
         self.opaque_near(ray, t, t_max, stats)
