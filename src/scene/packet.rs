@@ -11,26 +11,6 @@ use crate::accel::wide::{PACKET, Tracing, TriangleRay};
 use crate::geometry::ShapeHit;
 use crate::math::{Ray, Vec3};
 
-/// The accelerator's view of `rays` (at most [`PACKET`]), each with its extent.
-#[inline]
-fn packet_rays(rays: &[Ray], t_max: &[f32]) -> [TriangleRay; PACKET] {
-    let mut out = [TriangleRay {
-        origin: Vec3::ZERO,
-        dir: Vec3::ZERO,
-        t_min: 0.0,
-        t_max: f32::NEG_INFINITY,
-    }; PACKET];
-    for ((o, r), &t) in out.iter_mut().zip(rays).zip(t_max) {
-        *o = TriangleRay {
-            origin: r.origin,
-            dir: r.dir,
-            t_min: 0.0,
-            t_max: t,
-        };
-    }
-    out
-}
-
 /// The next float above `t > 0` (`f32::next_up`, which needs Rust 1.86); infinity stays.
 #[inline]
 fn next_up(t: f32) -> f32 {
@@ -94,11 +74,10 @@ impl Scene {
         let Entering {
             index,
             rays: r,
-            reach: tm,
+            tr,
             n: left,
         } = self.entering(rays, &reach[..n]);
         if left > 0 {
-            let tr = packet_rays(&r[..left], &tm[..left]);
             let mut found = [crate::accel::Closest {
                 t: 0.0,
                 triangle: None,
@@ -161,7 +140,12 @@ impl Scene {
         let mut e = Entering {
             index: [0; PACKET],
             rays: [Ray::new(Vec3::ZERO, Vec3::ZERO); PACKET],
-            reach: [0.0; PACKET],
+            tr: [TriangleRay {
+                origin: Vec3::ZERO,
+                dir: Vec3::ZERO,
+                t_min: 0.0,
+                t_max: f32::NEG_INFINITY,
+            }; PACKET],
             n: 0,
         };
         for (k, (ray, &t)) in rays.iter().zip(reach).enumerate() {
@@ -171,7 +155,13 @@ impl Scene {
                     .hit_interval(ray, ray.dir.recip(), 0.0, t)
                     .is_some()
             {
-                (e.index[e.n], e.rays[e.n], e.reach[e.n]) = (k, *ray, t);
+                let tr = TriangleRay {
+                    origin: ray.origin,
+                    dir: ray.dir,
+                    t_min: 0.0,
+                    t_max: t,
+                };
+                (e.index[e.n], e.rays[e.n], e.tr[e.n]) = (k, *ray, tr);
                 e.n += 1;
             }
         }
@@ -179,12 +169,13 @@ impl Scene {
     }
 }
 
-/// [`Scene::entering`]'s answer: the first `n` of `rays` and `reach` are the rays that
-/// enter the items' box and their reach; `index` says which of the packet's rays each is.
+/// [`Scene::entering`]'s answer: the first `n` of `rays` are the rays that enter the
+/// items' box, `tr` the same as the accelerator takes them (with their reach as `t_max`);
+/// `index` says which of the packet's rays each is.
 struct Entering {
     index: [usize; PACKET],
     rays: [Ray; PACKET],
-    reach: [f32; PACKET],
+    tr: [TriangleRay; PACKET],
     n: usize,
 }
 
@@ -220,11 +211,10 @@ impl Scene {
         let Entering {
             index,
             rays: r,
-            reach: tm,
+            tr,
             n: left,
         } = self.entering(rays, &reach[..n]);
         if left > 0 {
-            let tr = packet_rays(&r[..left], &tm[..left]);
             let start = self.moving_start;
             let r = &r;
             let b = self
