@@ -16,7 +16,6 @@ use super::compiled::{Columns, Compiled, Cone, FastShape, Placement};
 use super::{CameraFrame, N, View};
 use crate::accel::wide::Tracing;
 use crate::geometry::ShapeHit;
-use crate::interaction::SurfaceInteraction;
 use crate::math::{Color, Ray, Rng, Vec3};
 use crate::render::integrator::{fresnel, ray_hash, transmittance};
 use crate::render::splat::Splats;
@@ -217,9 +216,6 @@ struct Hits<L: Lanes> {
     part: [u32; N],
     uv: [(f32, f32); N],
     mask: L::Mask,
-    /// Lanes whose hit is the scene's own (`Scene::intersect` at a moving ray's time, or an
-    /// opaque surface coincident with glass), used as it is.
-    scene_hits: Option<[Option<SurfaceInteraction>; N]>,
 }
 
 /// Surface data at the hits, world space (`SurfaceInteraction`, in lanes).
@@ -435,29 +431,6 @@ fn closest<L: Lanes>(
     let inf = L::splat(f32::INFINITY);
     let mut part = [0u32; N];
     let mut uv = [(0.0, 0.0); N];
-    if !scene.moving().is_empty() {
-        // Moving primitives: the scene's query at each ray's time, lane by lane.
-        let mut t = [f32::INFINITY; N];
-        let mut prim = [u32::MAX; N];
-        let mut si = [None; N];
-        for i in lanes_of(c.valid.bits()) {
-            if let Some(h) = scene.intersect(&chunk_ray(c, i), f32::INFINITY, &mut stats.traversal)
-            {
-                t[i] = h.t;
-                prim[i] = h.primitive;
-                si[i] = Some(h);
-            }
-        }
-        let t = L::from_array(t);
-        return Hits {
-            t,
-            prim,
-            part,
-            uv,
-            mask: t.lt(inf) & c.valid,
-            scene_hits: Some(si),
-        };
-    }
     if !job.compiled.brute_force {
         return closest_in_scene(job, c, stats);
     }
@@ -547,7 +520,6 @@ fn closest<L: Lanes>(
         part,
         uv,
         mask: t.lt(inf) & c.valid,
-        scene_hits: None,
     }
 }
 
@@ -556,11 +528,20 @@ fn closest<L: Lanes>(
 /// instead (a glass box flush on a floor), so both renderers resolve it alike.
 #[inline(always)]
 fn coincident<L: Lanes>(job: &StripJob, c: &Chunk<L>, hits: &mut Hits<L>, stats: &mut RayStats) {
+    let scene = job.scene;
+    if !scene.has_near_opaque() {
+        return;
+    }
     let mut t = hits.t.to_array();
     let mut moved = false;
     for i in lanes_of(hits.mask.bits()) {
-        let ray = ray_of(&c.o, &c.d, i);
-        let near = job.scene.coincident_hit(
+        // Most hits are on primitives the rule never looks beside: one table look-up,
+        // before the lane becomes a ray.
+        if !scene.near_opaque(hits.prim[i]) {
+            continue;
+        }
+        let ray = chunk_ray(c, i);
+        let near = scene.coincident_hit(
             &ray,
             hits.prim[i],
             t[i],
@@ -596,22 +577,7 @@ fn occluded<L: Lanes>(
     let scene = job.scene;
     let inf = L::splat(f32::INFINITY);
     if !job.compiled.brute_force {
-        if scene.moving().is_empty() {
-            return occluded_in_scene(job, o, d, t_max, active, stats);
-        }
-        // Moving primitives: the scene's query at each ray's time.
-        let tm = t_max.to_array();
-        let mut bits = 0u32;
-        for i in lanes_of(active.bits()) {
-            let ray = Ray {
-                time: time[i],
-                ..ray_of(&o, &d, i)
-            };
-            if scene.occluded(&ray, tm[i], &mut stats.traversal) {
-                bits |= 1 << i;
-            }
-        }
-        return L::Mask::from_bits(bits);
+        return occluded_in_scene(job, o, d, time, t_max, active, stats);
     }
     let a = d.dot(d);
     let mut blocked = L::Mask::from_bits(0);
@@ -676,7 +642,7 @@ fn closest_in_scene<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats
     let mut lane = [0usize; N];
     let mut n = 0;
     for i in lanes_of(c.valid.bits()) {
-        rays[n] = ray_of(&c.o, &c.d, i);
+        rays[n] = chunk_ray(c, i);
         lane[n] = i;
         n += 1;
     }
@@ -707,7 +673,6 @@ fn closest_in_scene<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats
         part,
         uv,
         mask: t.lt(L::splat(f32::INFINITY)) & c.valid,
-        scene_hits: None,
     }
 }
 
@@ -719,6 +684,7 @@ fn occluded_in_scene<L: Lanes>(
     job: &StripJob,
     o: V3<L>,
     d: V3<L>,
+    time: &[f32; N],
     t_max: L,
     active: L::Mask,
     stats: &mut RayStats,
@@ -729,7 +695,10 @@ fn occluded_in_scene<L: Lanes>(
     let mut lane = [0usize; N];
     let mut n = 0;
     for i in lanes_of(active.bits()) {
-        rays[n] = ray_of(&o, &d, i);
+        rays[n] = Ray {
+            time: time[i],
+            ..ray_of(&o, &d, i)
+        };
         ends[n] = tm[i];
         lane[n] = i;
         n += 1;
@@ -770,11 +739,7 @@ fn surface_of<L: Lanes>(
         s.pattern_point = V3::select(m, pp, s.pattern_point);
         s.shadow_point = V3::select(m, p, s.shadow_point);
     }
-    // Lanes with the scene's own hit (moving, or an opaque surface coincident with
-    // glass) take it as it is, through the lane-by-lane branch.
-    let scene_hit =
-        (hits.scene_hits.as_ref()).is_some_and(|h| lanes_of(m.bits()).any(|i| h[i].is_some()));
-    let shape = if job.compiled.brute_force && !scene_hit {
+    let shape = if job.compiled.brute_force {
         job.compiled.shapes[k as usize]
     } else {
         FastShape::Scalar
@@ -891,10 +856,8 @@ fn scalar_surfaces<L: Lanes>(
             v: hits.uv[i].1,
             part: hits.part[i],
         };
-        let si = match hits.scene_hits.as_ref().and_then(|h| h[i]) {
-            Some(si) => si,
-            None => job.scene.primitives[k as usize].interaction(&chunk_ray(c, i), &hit, k),
-        };
+        // A moving primitive in its placement at the ray's time.
+        let si = job.scene.interaction_of(&chunk_ray(c, i), k, &hit);
         for a in 0..3 {
             p[a][i] = si.point[a];
             n[a][i] = si.normal[a];
