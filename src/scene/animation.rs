@@ -6,19 +6,24 @@
 //! A frame's scene is the still scene with the frame's camera and, for each animated
 //! object, the frame's placement applied after the object's own `transform`. Motion
 //! blur within a frame (`motion` on the camera or an object) acts on top of that, over
-//! the camera's shutter, as in a still: a frame is a still of the scene at that frame.
+//! the camera's shutter, as in a still. With `motion_blur`, the keys move objects within
+//! the shutter too: the shutter counts in frames, centred on the frame, so a ray at
+//! shutter time `t` of frame `f` sees the objects' keys at `f + t − (open + close)/2`.
 //!
-//! [`Sequence`] builds what does not move once: when only the camera is animated the
-//! accelerator is built once for the whole sequence and each frame only swaps the
-//! camera; when objects move, each frame is built again from the loaded scene (meshes
-//! and textures are shared, not reloaded). Either way a frame's image depends only on
-//! the scene and the frame number, not on which frames were rendered before it.
+//! [`Sequence`] builds the scene once: each animated object becomes a moving item whose
+//! box spans the whole sequence, so the accelerator is built once, and each frame only
+//! swaps the camera and sets the animated items' placements ([`FramePlacement`]) and
+//! their tighter boxes for that frame. Only an animated plane (unbounded, so no moving
+//! item) makes each frame be built again from the loaded scene (meshes and textures
+//! are shared, not reloaded). Either way a frame's image depends only on the scene and
+//! the frame number, not on which frames were rendered before it.
 
 use super::{BuildError, Scene, SceneDesc};
 use crate::camera::{Camera, CameraDesc, CameraError};
-use crate::math::{Transform, Vec3};
+use crate::math::{Aabb, Transform, Vec3};
 use glam::{Affine3A, Quat};
 use std::ops::{Add, Mul, Sub};
+use std::sync::Arc;
 
 /// How values between keys are found.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -139,15 +144,194 @@ pub struct ObjectTracks {
 impl ObjectTracks {
     /// The placement at `frame`; `None` if it is not invertible (a zero scale).
     pub fn transform_at(&self, frame: f32) -> Option<Transform> {
+        Transform::new(self.affine_at(frame))
+    }
+
+    /// The placement at `frame` (possibly singular).
+    pub fn affine_at(&self, frame: f32) -> Affine3A {
         let r = self.rotate.at(frame).unwrap_or(Vec3::ZERO);
         let q = Quat::from_rotation_z(r.z.to_radians())
             * Quat::from_rotation_y(r.y.to_radians())
             * Quat::from_rotation_x(r.x.to_radians());
-        Transform::new(Affine3A::from_scale_rotation_translation(
+        Affine3A::from_scale_rotation_translation(
             self.scale.at(frame).unwrap_or(Vec3::ONE),
             q,
             self.translate.at(frame).unwrap_or(Vec3::ZERO),
+        )
+    }
+
+    /// The first and last key frame of its tracks, if it has keys.
+    fn key_span(&self) -> Option<(f32, f32)> {
+        let ends = |keys: &[(f32, Vec3)]| Some((keys.first()?.0, keys.last()?.0));
+        [&self.translate, &self.rotate, &self.scale]
+            .iter()
+            .filter_map(|t| ends(&t.keys))
+            .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
+    }
+}
+
+/// The placement of an object by `tracks` at sequence time `s` (frames), the first
+/// acting first; `None` where it is singular.
+fn placement(tracks: &[ObjectTracks], s: f32) -> Option<Affine3A> {
+    let mut m = Affine3A::IDENTITY;
+    for (k, o) in tracks.iter().enumerate() {
+        let a = o.affine_at(s);
+        m = if k == 0 { a } else { a * m };
+    }
+    let det = m.matrix3.determinant();
+    (det.is_finite() && det.abs() >= 1e-12).then_some(m)
+}
+
+/// Bounds of the box `local` placed by `base`, then by `tracks` at every sequence time
+/// in `[s0, s1]`: the union at `steps` even steps and at the keys between, grown by the
+/// most any side moved from one step to the next (more than a rotation or a smooth
+/// curve can bulge out between two close steps).
+fn swept(tracks: &[ObjectTracks], local: Aabb, base: &Affine3A, s0: f32, s1: f32) -> Aabb {
+    let steps = ((s1 - s0) * 64.0).clamp(64.0, 65536.0) as usize;
+    let mut times: Vec<f32> = (0..=steps)
+        .map(|k| s0 + (s1 - s0) * k as f32 / steps as f32)
+        .collect();
+    for o in tracks {
+        for t in [&o.translate, &o.rotate, &o.scale] {
+            times.extend(t.keys.iter().map(|k| k.0).filter(|&f| f > s0 && f < s1));
+        }
+    }
+    times.sort_by(f32::total_cmp);
+    let (mut all, mut prev, mut pad) = (Aabb::EMPTY, None::<Aabb>, 0.0f32);
+    for s in times {
+        let Some(m) = placement(tracks, s) else {
+            continue;
+        };
+        let b = local.transformed(&(m * *base));
+        if let Some(p) = prev {
+            pad = pad
+                .max((b.min - p.min).abs().max_element())
+                .max((b.max - p.max).abs().max_element());
+        }
+        all = all.union(b);
+        prev = Some(b);
+    }
+    if all.is_empty() {
+        return all;
+    }
+    Aabb::new(all.min - Vec3::splat(pad), all.max + Vec3::splat(pad))
+}
+
+/// An animated object's placement in one frame of a sequence, over the shutter: applied
+/// after the object's own `transform`, before its `motion`.
+#[derive(Clone, Debug)]
+pub enum FramePlacement {
+    /// The same over the whole shutter (a frame without `motion_blur`).
+    Fixed(Affine3A),
+    /// At shutter time `t`, the tracks' placement at sequence time `origin + t`
+    /// (`origin` is the frame less the shutter's middle: the shutter is centred on it).
+    Keyed {
+        tracks: Arc<[ObjectTracks]>,
+        origin: f32,
+    },
+}
+
+impl FramePlacement {
+    /// The placement at shutter time `t`; `None` where it is singular.
+    #[inline]
+    pub fn affine_at(&self, t: f32) -> Option<Affine3A> {
+        match self {
+            FramePlacement::Fixed(a) => Some(*a),
+            FramePlacement::Keyed { tracks, origin } => placement(tracks, origin + t),
+        }
+    }
+
+    /// World bounds of the box `local` placed by `base`, then by this, over `shutter`.
+    pub fn bounds(&self, local: Aabb, base: &Affine3A, [open, close]: [f32; 2]) -> Aabb {
+        match self {
+            FramePlacement::Fixed(a) => local.transformed(&(*a * *base)),
+            FramePlacement::Keyed { tracks, origin } => {
+                swept(tracks, local, base, origin + open, origin + close)
+            }
+        }
+    }
+}
+
+/// What a sequence's keys move, for [`Scene::build_animated`]: each animated object (by
+/// its object id, as [`Scene::object_names`] numbers them) with the tracks that place it.
+#[derive(Clone, Debug)]
+pub struct Placements {
+    by_object: Vec<(u32, Arc<[ObjectTracks]>)>,
+    shutter: [f32; 2],
+    blur: bool,
+}
+
+impl Placements {
+    /// The placements of `animation` in `desc` (whose camera shutter they use).
+    pub fn new(animation: &Animation, desc: &SceneDesc) -> Placements {
+        let id = |t: Target| match t {
+            Target::Object(i) => i,
+            Target::Mesh(i) => desc.objects.len() + i,
+            Target::Moving(i) => desc.objects.len() + desc.meshes.len() + i,
+        } as u32;
+        let mut by_object: Vec<(u32, Vec<ObjectTracks>)> = Vec::new();
+        for o in &animation.objects {
+            let k = id(o.target);
+            match by_object.iter_mut().find(|e| e.0 == k) {
+                Some(e) => e.1.push(o.clone()),
+                None => by_object.push((k, vec![o.clone()])),
+            }
+        }
+        Placements {
+            by_object: by_object.into_iter().map(|(k, v)| (k, v.into())).collect(),
+            shutter: desc.optics.shutter,
+            blur: animation.motion_blur,
+        }
+    }
+
+    fn tracks(&self, object: u32) -> Option<&Arc<[ObjectTracks]>> {
+        self.by_object.iter().find(|e| e.0 == object).map(|e| &e.1)
+    }
+
+    /// Whether the keys move object `object`.
+    pub fn moves(&self, object: u32) -> bool {
+        self.tracks(object).is_some()
+    }
+
+    /// Whether the keys move objects within each frame's shutter.
+    pub fn blurs(&self) -> bool {
+        self.blur && !self.by_object.is_empty()
+    }
+
+    /// Bounds of the box `local` placed by `base`, then by object `object`'s keys at
+    /// every time any frame's shutter reaches; `None` if the keys do not move it.
+    pub fn sweep(&self, object: u32, local: Aabb, base: &Affine3A) -> Option<Aabb> {
+        let tracks = self.tracks(object)?;
+        let (first, last) = (tracks.iter().filter_map(ObjectTracks::key_span))
+            .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
+            .unwrap_or((0.0, 0.0));
+        // Frames before the first key and after the last hold its placement; a shutter
+        // reaches at most its length beyond a frame.
+        let reach = 1.0 + (self.shutter[1] - self.shutter[0]).abs();
+        Some(swept(
+            tracks,
+            local,
+            base,
+            first.floor() - reach,
+            last.ceil() + reach,
         ))
+    }
+
+    /// Each animated object's placement in `frame`.
+    pub fn frame(&self, frame: u32) -> impl Iterator<Item = (u32, FramePlacement)> + '_ {
+        let mid = 0.5 * (self.shutter[0] + self.shutter[1]);
+        self.by_object.iter().map(move |(k, tracks)| {
+            let p = if self.blur {
+                FramePlacement::Keyed {
+                    tracks: tracks.clone(),
+                    origin: frame as f32 - mid,
+                }
+            } else {
+                // Singular frames are refused before rendering (`Sequence::check`).
+                FramePlacement::Fixed(placement(tracks, frame as f32).unwrap_or(Affine3A::ZERO))
+            };
+            (*k, p)
+        })
     }
 }
 
@@ -160,11 +344,28 @@ pub struct Animation {
     pub camera: CameraTracks,
     pub turntable: Option<Turntable>,
     pub objects: Vec<ObjectTracks>,
+    /// Whether the keys move objects within each frame's shutter, centred on the frame.
+    pub motion_blur: bool,
 }
 
 impl Animation {
     /// The camera at `frame`, from the scene's camera `base`.
     pub fn camera_at(&self, base: &CameraDesc, frame: u32) -> CameraDesc {
+        self.camera_at_time(base, frame as f64)
+    }
+
+    /// Whether the camera's keys or a turntable move the camera.
+    pub fn moves_camera(&self) -> bool {
+        let t = &self.camera;
+        (self.turntable.is_some() && self.frames.is_some())
+            || !(t.position.keys.is_empty()
+                && t.look_at.keys.is_empty()
+                && t.up.keys.is_empty()
+                && t.fov.keys.is_empty())
+    }
+
+    /// The camera at sequence time `frame` (in frames, not necessarily whole).
+    fn camera_at_time(&self, base: &CameraDesc, frame: f64) -> CameraDesc {
         let f = frame as f32;
         let t = &self.camera;
         let mut c = CameraDesc {
@@ -175,7 +376,7 @@ impl Animation {
         };
         if let (Some(tt), Some((first, last))) = (&self.turntable, self.frames) {
             let span = (last - first + 1) as f64;
-            let angle = tt.degrees as f64 * (frame as f64 - first as f64) / span;
+            let angle = tt.degrees as f64 * (frame - first as f64) / span;
             let q = Quat::from_axis_angle(tt.axis, (angle as f32).to_radians());
             c.position = tt.center + q * (c.position - tt.center);
             c.look_at = tt.center + q * (c.look_at - tt.center);
@@ -210,6 +411,15 @@ impl Animation {
     }
 }
 
+/// The camera's frame (right, up, forward as columns, orthonormal), as `Camera::new`
+/// derives it; `None` if it is degenerate.
+fn basis(c: &CameraDesc) -> Option<glam::Mat3> {
+    let forward = (c.look_at - c.position).normalize_or_zero();
+    let right = forward.cross(c.up).normalize_or_zero();
+    (forward != Vec3::ZERO && right != Vec3::ZERO && right.is_finite())
+        .then(|| glam::Mat3::from_cols(right, right.cross(forward), forward))
+}
+
 /// Why a frame of a sequence cannot be built.
 #[derive(Debug, thiserror::Error)]
 pub enum FrameError {
@@ -225,14 +435,18 @@ pub enum FrameError {
     Singular { frame: u32 },
 }
 
-/// The scenes of a sequence, built once where nothing moves.
+/// The scenes of a sequence, built once.
 pub struct Sequence {
     desc: SceneDesc,
     animation: Animation,
-    /// Built once when only the camera moves.
+    /// What the keys move, unless an animated object is a plane.
+    placements: Option<Placements>,
+    /// Built once, unless an animated object is a plane.
     shared: Option<Scene>,
-    /// The last frame's scene when objects move.
+    /// The last frame's scene when an animated plane makes each frame be built again.
     current: Option<Scene>,
+    /// How many scenes were built so far.
+    builds: usize,
 }
 
 impl Sequence {
@@ -240,11 +454,18 @@ impl Sequence {
     /// at every frame).
     pub fn new(desc: SceneDesc) -> Sequence {
         let animation = desc.animation.clone().unwrap_or_default();
+        let planes = animation.objects.iter().any(|o| match o.target {
+            Target::Object(i) => desc.objects[i].shape.bounds().is_none(),
+            Target::Mesh(_) | Target::Moving(_) => false,
+        });
+        let placements = (!planes).then(|| Placements::new(&animation, &desc));
         Sequence {
             desc,
             animation,
+            placements,
             shared: None,
             current: None,
+            builds: 0,
         }
     }
 
@@ -252,11 +473,41 @@ impl Sequence {
         &self.animation
     }
 
-    /// The camera of `frame`, checked.
+    /// How many times a scene (and its accelerator) was built for the frames asked for so
+    /// far: once, unless an animated plane makes each frame be built again.
+    pub fn builds(&self) -> usize {
+        self.builds
+    }
+
+    /// The camera of `frame`, checked. With `motion_blur`, a camera its keys move goes
+    /// over the shutter (centred on the frame) from where the keys put it at shutter
+    /// open to where they put it at close, along the chord and turning evenly (a
+    /// frame's stretch of a smooth path: the difference is slight), on top of its own
+    /// `motion`; its field of view is the frame's.
     pub fn camera(&self, frame: u32) -> Result<Camera, FrameError> {
         let r = &self.desc.render;
-        let c = self.animation.camera_at(&self.desc.camera, frame);
-        Camera::with_optics(&c, &self.desc.optics, r.width, r.height)
+        let mut c = self.animation.camera_at(&self.desc.camera, frame);
+        let mut optics = self.desc.optics.clone();
+        if self.animation.motion_blur && self.animation.moves_camera() {
+            let [open, close] = optics.shutter;
+            let mid = 0.5 * (open + close);
+            let at = |t: f32| {
+                let s = frame as f64 + (t - mid) as f64;
+                self.animation.camera_at_time(&self.desc.camera, s)
+            };
+            let (a, b) = (at(open), at(close));
+            if let (Some(ma), Some(mb)) = (basis(&a), basis(&b)) {
+                let turn = Quat::from_mat3(&(mb * ma.transpose()));
+                optics.motion =
+                    Some(optics.motion.unwrap_or(Vec3::ZERO) + (b.position - a.position));
+                optics.rotation = Some(turn * optics.rotation.unwrap_or(Quat::IDENTITY));
+                c = CameraDesc {
+                    fov_degrees: c.fov_degrees,
+                    ..a
+                };
+            }
+        }
+        Camera::with_optics(&c, &optics, r.width, r.height)
             .map_err(|error| FrameError::Camera { frame, error })
     }
 
@@ -277,20 +528,34 @@ impl Sequence {
         let camera = self.camera(frame)?;
         let build =
             |d: SceneDesc| Scene::build(d).map_err(|source| FrameError::Build { frame, source });
-        let scene = if self.animation.moves_objects() {
+        let Some(placements) = &self.placements else {
+            self.builds += 1;
             let d = self
                 .animation
                 .objects_at(&self.desc, frame)
                 .ok_or(FrameError::Singular { frame })?;
-            self.current.insert(build(d)?)
-        } else {
-            if self.shared.is_none() {
-                let mut d = self.desc.clone();
-                d.animation = None;
-                self.shared = Some(build(d)?);
-            }
-            self.shared.as_mut().expect("built above")
+            let scene = self.current.insert(build(d)?);
+            scene.camera = camera;
+            return Ok(scene);
         };
+        if self.shared.is_none() {
+            self.builds += 1;
+            let mut d = self.desc.clone();
+            d.animation = None;
+            self.shared = Some(if self.animation.moves_objects() {
+                Scene::build_animated(d, placements)
+                    .map_err(|source| FrameError::Build { frame, source })?
+            } else {
+                build(d)?
+            });
+        }
+        let scene = self.shared.as_mut().expect("built above");
+        for (object, p) in placements.frame(frame) {
+            if matches!(p, FramePlacement::Fixed(a) if a.matrix3.determinant() == 0.0) {
+                return Err(FrameError::Singular { frame });
+            }
+            scene.place_frame(object, &p, self.desc.optics.shutter);
+        }
         scene.camera = camera;
         Ok(scene)
     }

@@ -14,9 +14,10 @@ use crate::accel::{Accel, AccelKind, TraversalStats};
 use crate::camera::{Camera, CameraError};
 use crate::geometry::{Mesh, MeshBlas, MeshError, MeshInstance, MeshTriangle, Primitive, Shape};
 use crate::interaction::SurfaceInteraction;
-use crate::math::{Aabb, Color, Motion, Ray, Vec3};
+use crate::math::{Aabb, Color, Motion, Ray, Transform, Vec3};
 use crate::sampling::sampler::Dims;
 use crate::shading::{ExtendedLight, Light, Material};
+use animation::{FramePlacement, Placements};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -207,15 +208,17 @@ pub const MAX_PIXELS: u64 = 1 << 28;
 /// transform baked into a copy of the vertices), all with the object's id. A shared mesh
 /// (`MeshObjectDesc::shared`: instanced) becomes one [`MeshInstance`] primitive per
 /// placement and material group, over a bottom-level BVH built once per mesh and group:
-/// the two-level structure of `geometry::instance`. A moving mesh is placed the same
-/// two-level way, into `moving` with its motion, whatever `shared` says. A mesh's own
-/// materials are appended to `materials` once per distinct mesh.
+/// the two-level structure of `geometry::instance`. A moving mesh, or one a sequence
+/// animates (`animated` says which object ids), is placed the same two-level way, into
+/// `moving` with its motion, whatever `shared` says. A mesh's own materials are appended
+/// to `materials` once per distinct mesh.
 fn place_meshes(
     meshes: Vec<MeshObjectDesc>,
     materials: &mut Vec<Material>,
     object_names: &mut Vec<Option<String>>,
     out: &mut Vec<Primitive>,
-    moving: &mut Vec<(Primitive, Motion)>,
+    moving: &mut Vec<(Primitive, Option<Motion>)>,
+    animated: &dyn Fn(u32) -> bool,
 ) -> Result<(), BuildError> {
     // Per distinct mesh (by pointer): checked once, its materials' offset in the table.
     let mut seen: Vec<(*const Mesh, u32)> = Vec::new();
@@ -253,7 +256,8 @@ fn place_meshes(
         };
         object_names.push(obj.name);
         let transform = obj.transform.filter(|t| !t.is_identity());
-        if obj.shared || obj.motion.is_some() {
+        let moves = obj.motion.is_some() || animated(object);
+        if obj.shared || moves {
             let levels = levels.entry(key).or_default();
             let groups: Vec<(u32, Arc<MeshBlas>)> = if obj.material.is_some()
                 || obj.mesh.face_materials.is_empty()
@@ -291,9 +295,10 @@ fn place_meshes(
                         object: object as usize,
                     });
                 }
-                match &obj.motion {
-                    Some(m) => moving.push((prim, m.clone())),
-                    None => out.push(prim),
+                if moves {
+                    moving.push((prim, obj.motion.clone()));
+                } else {
+                    out.push(prim);
                 }
             }
             continue;
@@ -326,22 +331,68 @@ fn place_meshes(
 }
 
 /// A primitive that moves: tested at the ray's time, after its bounds over the shutter.
+/// Its placement at shutter time `t` is `motion(t) · frame(t) · transform`.
 #[derive(Debug, Clone)]
 pub struct Moving {
-    pub motion: Motion,
-    /// World bounds over the whole shutter.
+    /// The object's own `motion` over the shutter, if it has one.
+    pub motion: Option<Motion>,
+    /// An animated object's placement in the sequence's current frame
+    /// ([`animation::Sequence`]), if it is one.
+    pub frame: Option<FramePlacement>,
+    /// `world_from_object` while it is the same over the whole shutter (an animated
+    /// object without motion blur): inverted once a frame, not once a ray.
+    fixed: Option<Transform>,
+    /// World bounds over the whole shutter (in a sequence, the current frame's).
     pub bounds: Aabb,
 }
 
+impl Moving {
+    /// The placement at shutter time `t`, before the object's own transform; `None`
+    /// where an animated placement is singular.
+    #[inline]
+    pub fn affine_at(&self, t: f32) -> Option<glam::Affine3A> {
+        Some(match (&self.motion, &self.frame) {
+            (Some(m), None) => m.affine_at(t),
+            (None, Some(f)) => f.affine_at(t)?,
+            (Some(m), Some(f)) => m.affine_at(t) * f.affine_at(t)?,
+            (None, None) => glam::Affine3A::IDENTITY,
+        })
+    }
+
+    /// `world_from_object` over the whole shutter, when it does not change (an animated
+    /// object in a frame without motion blur, and no `motion` of its own).
+    #[inline]
+    pub fn fixed(&self) -> Option<&Transform> {
+        self.fixed.as_ref()
+    }
+
+    /// `world_from_object` at shutter time `t` for an object whose own transform is
+    /// `base`; `None` where it is singular.
+    #[inline]
+    pub fn transform_at(&self, t: f32, base: Option<&Transform>) -> Option<Transform> {
+        if let Some(f) = self.fixed {
+            return Some(f);
+        }
+        let m = self.affine_at(t)?;
+        Transform::new(match base {
+            None => m,
+            Some(b) => m * b.world_from_object,
+        })
+    }
+}
+
 /// Lays out the moving objects as primitives (shape and own transform; the motion apart)
-/// with their bounds over the shutter: first the moving meshes `placed` already, then the
-/// moving shapes of `moving` (their object ids numbered from `object_names.len()`).
+/// with their bounds over the shutter: first the moving meshes and animated shapes
+/// `placed` already, then the moving shapes of `moving` (their object ids numbered from
+/// `object_names.len()`). An object a sequence animates is bounded over the whole
+/// sequence (`Placements::sweep`), then over its own motion.
 fn place_moving(
-    placed: Vec<(Primitive, Motion)>,
+    placed: Vec<(Primitive, Option<Motion>)>,
     moving: Vec<MovingObjectDesc>,
     materials: usize,
     object_names: &mut Vec<Option<String>>,
     shutter: [f32; 2],
+    placements: Option<&Placements>,
 ) -> Result<(Vec<Primitive>, Vec<Moving>), BuildError> {
     let mut prims = Vec::with_capacity(placed.len() + moving.len());
     let mut out = Vec::with_capacity(prims.capacity());
@@ -365,7 +416,7 @@ fn place_moving(
             material: m.object.material as u32,
             object: object as u32,
         };
-        prims.push((prim, m.motion));
+        prims.push((prim, Some(m.motion)));
     }
     for (prim, motion) in placed.into_iter().chain(prims) {
         let object = prim.object as usize;
@@ -375,21 +426,30 @@ fn place_moving(
             .ok_or(BuildError::UnboundedMotion { object })?;
         let base = prim.transform.as_deref();
         let base_affine = base.map_or(glam::Affine3A::IDENTITY, |t| t.world_from_object);
-        let bounds = motion.bounds(local, &base_affine, shutter);
+        let swept = placements.and_then(|p| p.sweep(prim.object, local, &base_affine));
+        let bounds = match (&motion, swept) {
+            (Some(m), None) => m.bounds(local, &base_affine, shutter),
+            (Some(m), Some(b)) => m.bounds(b, &glam::Affine3A::IDENTITY, shutter),
+            (None, Some(b)) => b,
+            (None, None) => local.transformed(&base_affine),
+        };
         if !bounds.is_finite() {
             return Err(BuildError::NonFinite { object });
         }
         // Every placement must be invertible; checking the keys and the ends is enough
         // for scales that do not pass through zero (scales interpolate linearly).
-        for t in [shutter[0], shutter[1]] {
-            motion
-                .transform_at(t, base)
-                .ok_or(BuildError::BadMotion { object })?;
+        if let Some(m) = &motion {
+            for t in [shutter[0], shutter[1]] {
+                m.transform_at(t, base)
+                    .ok_or(BuildError::BadMotion { object })?;
+            }
         }
         out.push((
             prim,
             Moving {
                 motion,
+                frame: None,
+                fixed: None,
                 bounds: bounds.padded(),
             },
         ));
@@ -490,6 +550,22 @@ pub struct Scene {
 impl Scene {
     /// Validates `desc` and builds the accelerator `desc.render.accel` names.
     pub fn build(desc: SceneDesc) -> Result<Scene, BuildError> {
+        Scene::build_with(desc, None)
+    }
+
+    /// [`Scene::build`] for a sequence whose `placements` move objects from frame to
+    /// frame: those objects become moving items bounded over the whole sequence, so that
+    /// the accelerator is built once; [`Scene::place_frame`] places them for each frame.
+    /// Every animated object must be bounded (not a plane).
+    pub(crate) fn build_animated(
+        desc: SceneDesc,
+        placements: &Placements,
+    ) -> Result<Scene, BuildError> {
+        Scene::build_with(desc, Some(placements))
+    }
+
+    fn build_with(desc: SceneDesc, placements: Option<&Placements>) -> Result<Scene, BuildError> {
+        let animated = |object: u32| placements.is_some_and(|p| p.moves(object));
         let r = &desc.render;
         if r.width as u64 * r.height as u64 > MAX_PIXELS {
             return Err(BuildError::ImageTooLarge {
@@ -501,6 +577,8 @@ impl Scene {
             .map_err(BuildError::Camera)?;
         let mut bounded = Vec::new();
         let mut unbounded = Vec::new();
+        // Shapes a sequence animates: moving items, with their own object ids.
+        let mut moving_placed = Vec::new();
         let mut object_names = Vec::with_capacity(desc.objects.len());
         for (index, obj) in desc.objects.into_iter().enumerate() {
             if obj.material >= desc.materials.len() {
@@ -519,7 +597,11 @@ impl Scene {
             };
             match prim.bounds() {
                 Some(b) if !b.is_finite() => return Err(BuildError::NonFinite { object: index }),
+                Some(_) if animated(index as u32) => moving_placed.push((prim, None)),
                 Some(_) => bounded.push(prim),
+                None if animated(index as u32) => {
+                    return Err(BuildError::UnboundedMotion { object: index });
+                }
                 None => unbounded.push(prim),
             }
         }
@@ -531,7 +613,9 @@ impl Scene {
             &mut object_names,
             &mut bounded,
             &mut moving_meshes,
+            &animated,
         )?;
+        moving_meshes.extend(moving_placed);
         let moving_start = bounded.len();
         let (moving_prims, moving) = place_moving(
             moving_meshes,
@@ -539,6 +623,7 @@ impl Scene {
             materials.len(),
             &mut object_names,
             desc.optics.shutter,
+            placements,
         )?;
         bounded.extend(moving_prims);
         let items = bounded.len();
@@ -553,7 +638,9 @@ impl Scene {
         let has_near_opaque = near_opaque.iter().any(|n| !matches!(n, Near::Never));
         let dims = Dims {
             lens: camera.has_lens(),
-            time: camera.is_moving() || !moving.is_empty(),
+            time: camera.is_moving()
+                || moving.iter().any(|m| m.motion.is_some())
+                || placements.is_some_and(Placements::blurs),
         };
         let visible_lights = desc
             .extended_lights
@@ -606,6 +693,34 @@ impl Scene {
     /// `moving_start()..moving_start() + moving().len()`, the last items of the accelerator.
     pub fn moving_start(&self) -> usize {
         self.moving_start
+    }
+
+    /// Places the moving items of object `object` (a sequence's animated object) by
+    /// `frame` for the current frame: its bounds over `shutter` (tighter than the
+    /// sequence's box the accelerator holds), and its transform once when it does not
+    /// change over the shutter.
+    pub(crate) fn place_frame(&mut self, object: u32, frame: &FramePlacement, shutter: [f32; 2]) {
+        for k in self.moving_start..self.items {
+            let p = &self.primitives[k];
+            if p.object != object {
+                continue;
+            }
+            let base = p.transform.as_deref();
+            let base_affine = base.map_or(glam::Affine3A::IDENTITY, |t| t.world_from_object);
+            let local = p.shape.bounds().expect("moving items are bounded");
+            let m = &mut self.moving[k - self.moving_start];
+            let b = frame.bounds(local, &base_affine, shutter);
+            m.bounds = match &m.motion {
+                Some(motion) => motion.bounds(b, &glam::Affine3A::IDENTITY, shutter),
+                None => b,
+            }
+            .padded();
+            m.frame = Some(frame.clone());
+            m.fixed = None;
+            if let (None, FramePlacement::Fixed(a)) = (&m.motion, frame) {
+                m.fixed = Transform::new(*a * base_affine);
+            }
+        }
     }
 
     /// The closest visible area light on the ray with `0 < t < t_max`: its index in
@@ -879,9 +994,7 @@ impl Scene {
         if (self.moving_start..self.items).contains(&k) {
             // The closest hit is a moving item: its placement at the ray's time, once.
             let m = &self.moving[k - self.moving_start];
-            let tf = m
-                .motion
-                .transform_at(ray.time, prims[k].transform.as_deref());
+            let tf = m.transform_at(ray.time, prims[k].transform.as_deref());
             if let Some(tf) = tf {
                 return prims[k].interaction_with(ray, hit, i, Some(&tf));
             }
@@ -903,8 +1016,8 @@ impl Scene {
         let m = &self.moving[i - self.moving_start];
         m.bounds.hit_interval(ray, ray.dir.recip(), 0.0, t_max)?;
         let p = &self.primitives[i];
-        let local = match &m.motion {
-            Motion::Velocity(v) => {
+        let local = match (&m.motion, &m.frame) {
+            (Some(Motion::Velocity(v)), None) => {
                 let shifted = Ray {
                     origin: ray.origin - *v * ray.time,
                     ..*ray
@@ -914,7 +1027,7 @@ impl Scene {
                     Some(base) => base.ray_to_object(&shifted),
                 }
             }
-            motion => motion
+            _ => m
                 .transform_at(ray.time, p.transform.as_deref())?
                 .ray_to_object(ray),
         };

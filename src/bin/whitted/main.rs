@@ -502,6 +502,11 @@ fn run_sequence(
             ""
         }
     );
+    match seq.builds() {
+        0 => {}
+        1 => eprintln!("the scene and its accelerator were built once"),
+        n => eprintln!("the scene was built {n} times (an animated plane: once a frame)"),
+    }
     Ok(0)
 }
 

@@ -66,6 +66,7 @@ pub fn read_animation(t: &Table, desc: &SceneDesc) -> Result<Animation> {
             a.objects.push(read_object_keys(&ot, desc)?);
         }
     }
+    a.motion_blur = t.boolean("motion_blur", false)?;
     t.finish()?;
     Ok(a)
 }

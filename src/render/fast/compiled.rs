@@ -7,7 +7,7 @@
 //! kernels; any other primitive is tested lane by lane with its own scalar code. Larger
 //! scenes go through the scene's batched queries (packets and streams of the wide BVH).
 
-use crate::geometry::Shape;
+use crate::geometry::{Primitive, Shape};
 use crate::math::Vec3;
 use crate::scene::Scene;
 use crate::shading::{ExtendedLight, Material};
@@ -134,6 +134,10 @@ impl Cone {
 #[derive(Clone, Debug)]
 pub struct Compiled {
     pub shapes: Vec<FastShape>,
+    /// With `brute_force`, the scene's primitives as the kernels test them: a moving item
+    /// whose placement is the same over the whole shutter (an animated object in a frame
+    /// without motion blur) carries that placement as its transform.
+    pub placed: Vec<Primitive>,
     /// True: test every primitive (small scene); false: the scene's batched queries.
     pub brute_force: bool,
     /// The primitives outside the accelerator (planes), tested against every ray.
@@ -194,21 +198,32 @@ pub fn unsupported(_scene: &Scene) -> Option<&'static str> {
 
 impl Compiled {
     pub fn new(scene: &Scene) -> Compiled {
-        // Moving primitives are intersected at each ray's time by the scene itself.
-        let brute_force = scene.primitives.len() <= BRUTE_FORCE_MAX && scene.moving().is_empty();
-        let shapes = if brute_force {
-            scene.primitives.iter().map(fast_shape).collect()
+        // Primitives that move within the shutter are intersected at each ray's time by
+        // the scene itself; one placed for the whole frame is a still primitive here.
+        let fixed: Option<Vec<_>> = scene.moving().iter().map(|m| m.fixed()).collect();
+        let brute_force = scene.primitives.len() <= BRUTE_FORCE_MAX && fixed.is_some();
+        let placed: Vec<Primitive> = if brute_force {
+            let start = scene.moving_start();
+            let fixed = fixed.unwrap_or_default();
+            (scene.primitives.iter().enumerate())
+                .map(
+                    |(k, p)| match k.checked_sub(start).and_then(|j| fixed.get(j)) {
+                        Some(tf) => Primitive {
+                            transform: Some(Box::new(**tf)),
+                            ..p.clone()
+                        },
+                        None => p.clone(),
+                    },
+                )
+                .collect()
         } else {
             Vec::new()
         };
+        let shapes = placed.iter().map(fast_shape).collect();
         let unbounded = (0..scene.primitives.len() as u32)
             .filter(|&k| scene.primitives[k as usize].bounds().is_none())
             .collect();
-        let balls: Vec<Option<Ball>> = if brute_force {
-            scene.primitives.iter().map(ball_of).collect()
-        } else {
-            Vec::new()
-        };
+        let balls: Vec<Option<Ball>> = placed.iter().map(ball_of).collect();
         let light_cones = scene
             .lights
             .iter()
@@ -240,6 +255,7 @@ impl Compiled {
             .collect();
         Compiled {
             shapes,
+            placed,
             brute_force,
             unbounded,
             balls,
@@ -267,7 +283,7 @@ impl Compiled {
 }
 
 /// A padded ball around `p`: the sphere itself, else around its world bounds.
-fn ball_of(p: &crate::geometry::Primitive) -> Option<Ball> {
+fn ball_of(p: &Primitive) -> Option<Ball> {
     let (center, radius) = match (&p.shape, &p.transform) {
         (Shape::Sphere(s), None) => (s.center, s.radius),
         _ => {
@@ -279,7 +295,7 @@ fn ball_of(p: &crate::geometry::Primitive) -> Option<Ball> {
     (center.is_finite() && radius.is_finite()).then_some(Ball { center, radius })
 }
 
-fn fast_shape(p: &crate::geometry::Primitive) -> FastShape {
+fn fast_shape(p: &Primitive) -> FastShape {
     let placement = p.transform.as_ref().map(|tf| {
         let m = Mat3::from(tf.object_from_world.matrix3).transpose();
         Placement {

@@ -427,7 +427,6 @@ fn closest<L: Lanes>(
     cones: Option<&[Option<Cone>]>,
     stats: &mut RayStats,
 ) -> Hits<L> {
-    let scene = job.scene;
     let inf = L::splat(f32::INFINITY);
     let mut part = [0u32; N];
     let mut uv = [(0.0, 0.0); N];
@@ -487,7 +486,7 @@ fn closest<L: Lanes>(
                 parts = L::select(m, pp, parts);
             }
             FastShape::Scalar => {
-                let prim = &scene.primitives[k];
+                let prim = &job.compiled.placed[k];
                 let mut ta = t.to_array();
                 let mut ida = id.to_array();
                 let mut pa = parts.to_array();
@@ -574,7 +573,6 @@ fn occluded<L: Lanes>(
     cones: &[Option<Cone>],
     stats: &mut RayStats,
 ) -> L::Mask {
-    let scene = job.scene;
     let inf = L::splat(f32::INFINITY);
     if !job.compiled.brute_force {
         return occluded_in_scene(job, o, d, time, t_max, active, stats);
@@ -613,7 +611,7 @@ fn occluded<L: Lanes>(
                 .0
                 .lt(inf),
             FastShape::Scalar => {
-                let prim = &scene.primitives[k];
+                let prim = &job.compiled.placed[k];
                 let tm = t_max.to_array();
                 let mut bits = 0u32;
                 for i in lanes_of(active.and_not(blocked).bits()) {
