@@ -71,12 +71,7 @@ impl Scene {
             reach[k] = if best[k].is_some() { next_up(t) } else { t };
         }
         // The rays whose reach crosses the items' box, side by side for the accelerator.
-        let Entering {
-            index,
-            rays: r,
-            tr,
-            n: left,
-        } = self.entering(rays, &reach[..n]);
+        let Entering { index, tr, n: left } = self.entering(rays, &reach[..n]);
         if left > 0 {
             let mut found = [crate::accel::Closest {
                 t: 0.0,
@@ -84,7 +79,6 @@ impl Scene {
             }; PACKET];
             let mut near: [Option<(u32, ShapeHit)>; PACKET] = [None; PACKET];
             let start = self.moving_start;
-            let r = &r;
             self.accel.closest_packet(
                 &tr[..left],
                 tracing,
@@ -95,9 +89,9 @@ impl Scene {
                     let i = item as usize;
                     for j in bits(lanes) {
                         let hit = if i < start {
-                            prims[i].intersect(&r[j], tm[j])
+                            prims[i].intersect(&rays[index[j]], tm[j])
                         } else {
-                            self.intersect_moving(i, &r[j], tm[j])
+                            self.intersect_moving(i, &rays[index[j]], tm[j])
                         };
                         if let Some(h) = hit {
                             tm[j] = h.t;
@@ -139,7 +133,6 @@ impl Scene {
     fn entering(&self, rays: &[Ray], reach: &[f32]) -> Entering {
         let mut e = Entering {
             index: [0; PACKET],
-            rays: [Ray::new(Vec3::ZERO, Vec3::ZERO); PACKET],
             tr: [TriangleRay {
                 origin: Vec3::ZERO,
                 dir: Vec3::ZERO,
@@ -161,7 +154,7 @@ impl Scene {
                     t_min: 0.0,
                     t_max: t,
                 };
-                (e.index[e.n], e.rays[e.n], e.tr[e.n]) = (k, *ray, tr);
+                (e.index[e.n], e.tr[e.n]) = (k, tr);
                 e.n += 1;
             }
         }
@@ -169,12 +162,11 @@ impl Scene {
     }
 }
 
-/// [`Scene::entering`]'s answer: the first `n` of `rays` are the rays that enter the
-/// items' box, `tr` the same as the accelerator takes them (with their reach as `t_max`);
-/// `index` says which of the packet's rays each is.
+/// [`Scene::entering`]'s answer: the first `n` of `tr` are the rays that enter the items'
+/// box as the accelerator takes them (with their reach as `t_max`); `index` says which
+/// of the packet's rays each is (the callbacks read that ray, not a copy).
 struct Entering {
     index: [usize; PACKET],
-    rays: [Ray; PACKET],
     tr: [TriangleRay; PACKET],
     n: usize,
 }
@@ -208,15 +200,9 @@ impl Scene {
         for k in 0..n {
             reach[k] = if blocked >> k & 1 == 0 { t_max[k] } else { 0.0 };
         }
-        let Entering {
-            index,
-            rays: r,
-            tr,
-            n: left,
-        } = self.entering(rays, &reach[..n]);
+        let Entering { index, tr, n: left } = self.entering(rays, &reach[..n]);
         if left > 0 {
             let start = self.moving_start;
-            let r = &r;
             let b = self
                 .accel
                 .any_packet(&tr[..left], tracing, stats, |item, lanes, tm| {
@@ -224,9 +210,9 @@ impl Scene {
                     let mut hit = 0;
                     for j in bits(lanes) {
                         let blocks = if i < start {
-                            prims[i].intersect(&r[j], tm[j]).is_some()
+                            prims[i].intersect(&rays[index[j]], tm[j]).is_some()
                         } else {
-                            self.intersect_moving(i, &r[j], tm[j]).is_some()
+                            self.intersect_moving(i, &rays[index[j]], tm[j]).is_some()
                         };
                         hit |= (blocks as u32) << j;
                     }
