@@ -6,6 +6,7 @@ pub mod animation;
 mod builtin;
 mod desc;
 mod packet;
+pub(crate) use packet::Entering;
 
 pub use builtin::default_scene_toml;
 pub use desc::{MeshObjectDesc, MovingObjectDesc, ObjectDesc, RenderSettings, SceneDesc};
@@ -693,6 +694,13 @@ impl Scene {
     /// `moving_start()..moving_start() + moving().len()`, the last items of the accelerator.
     pub fn moving_start(&self) -> usize {
         self.moving_start
+    }
+
+    /// The box a ray must cross to meet an accelerator item (the items' bounds, padded);
+    /// empty when there are none.
+    #[inline]
+    pub(crate) fn root(&self) -> Aabb {
+        self.root
     }
 
     /// Places the moving items of object `object` (a sequence's animated object) by

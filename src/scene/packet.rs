@@ -71,7 +71,26 @@ impl Scene {
             reach[k] = if best[k].is_some() { next_up(t) } else { t };
         }
         // The rays whose reach crosses the items' box, side by side for the accelerator.
-        let Entering { index, tr, n: left } = self.entering(rays, &reach[..n]);
+        let e = self.entering(rays, &reach[..n]);
+        self.closest_entering(rays, &e, tracing, &mut best, stats);
+        self.settle(rays, t_max, &best[..n], out, stats);
+    }
+
+    /// The accelerator's closest hits of the rays `e` names (of `rays`, each within its
+    /// reach), each into `best` of its ray where it is closer than what `best` holds:
+    /// the middle of [`Scene::intersect_packet`], for a caller that tested the planes
+    /// and culled by the items' box itself (the wavefront, in lanes).
+    pub(crate) fn closest_entering(
+        &self,
+        rays: &[Ray],
+        e: &Entering,
+        tracing: Tracing,
+        best: &mut [Option<(u32, ShapeHit)>; PACKET],
+        stats: &mut TraversalStats,
+    ) {
+        let prims = &self.primitives;
+        let Entering { index, tr, n: left } = e;
+        let left = *left;
         if left > 0 {
             let mut found = [crate::accel::Closest {
                 t: 0.0,
@@ -113,7 +132,19 @@ impl Scene {
                 }
             }
         }
-        for k in 0..n {
+    }
+
+    /// The closest hits `best` of `rays` as [`Scene::intersect`] answers them: none for a
+    /// ray that is not finite, and the rule for coincident surfaces.
+    pub(crate) fn settle(
+        &self,
+        rays: &[Ray],
+        t_max: &[f32],
+        best: &[Option<(u32, ShapeHit)>],
+        out: &mut [Option<(u32, ShapeHit)>],
+        stats: &mut TraversalStats,
+    ) {
+        for k in 0..rays.len() {
             let ray = &rays[k];
             out[k] = match best[k] {
                 Some(_) if !ray.is_finite() => None,
@@ -131,16 +162,7 @@ impl Scene {
     /// by side with their reach, for the accelerator.
     #[inline]
     fn entering(&self, rays: &[Ray], reach: &[f32]) -> Entering {
-        let mut e = Entering {
-            index: [0; PACKET],
-            tr: [TriangleRay {
-                origin: Vec3::ZERO,
-                dir: Vec3::ZERO,
-                t_min: 0.0,
-                t_max: f32::NEG_INFINITY,
-            }; PACKET],
-            n: 0,
-        };
+        let mut e = Entering::new();
         for (k, (ray, &t)) in rays.iter().zip(reach).enumerate() {
             if t > 0.0
                 && self
@@ -148,14 +170,7 @@ impl Scene {
                     .hit_interval(ray, ray.dir.recip(), 0.0, t)
                     .is_some()
             {
-                let tr = TriangleRay {
-                    origin: ray.origin,
-                    dir: ray.dir,
-                    t_min: 0.0,
-                    t_max: t,
-                };
-                (e.index[e.n], e.tr[e.n]) = (k, tr);
-                e.n += 1;
+                e.push(k, ray, t);
             }
         }
         e
@@ -165,10 +180,38 @@ impl Scene {
 /// [`Scene::entering`]'s answer: the first `n` of `tr` are the rays that enter the items'
 /// box as the accelerator takes them (with their reach as `t_max`); `index` says which
 /// of the packet's rays each is (the callbacks read that ray, not a copy).
-struct Entering {
+pub(crate) struct Entering {
     index: [usize; PACKET],
     tr: [TriangleRay; PACKET],
     n: usize,
+}
+
+impl Entering {
+    pub(crate) fn new() -> Entering {
+        Entering {
+            index: [0; PACKET],
+            tr: [TriangleRay {
+                origin: Vec3::ZERO,
+                dir: Vec3::ZERO,
+                t_min: 0.0,
+                t_max: f32::NEG_INFINITY,
+            }; PACKET],
+            n: 0,
+        }
+    }
+
+    /// Ray `k` of the packet, `(0, reach)` of it, enters the accelerator.
+    #[inline]
+    pub(crate) fn push(&mut self, k: usize, ray: &Ray, reach: f32) {
+        self.index[self.n] = k;
+        self.tr[self.n] = TriangleRay {
+            origin: ray.origin,
+            dir: ray.dir,
+            t_min: 0.0,
+            t_max: reach,
+        };
+        self.n += 1;
+    }
 }
 
 impl Scene {
@@ -200,7 +243,27 @@ impl Scene {
         for k in 0..n {
             reach[k] = if blocked >> k & 1 == 0 { t_max[k] } else { 0.0 };
         }
-        let Entering { index, tr, n: left } = self.entering(rays, &reach[..n]);
+        let e = self.entering(rays, &reach[..n]);
+        blocked |= self.any_entering(rays, &e, tracing, stats);
+        // Checked only for blocked rays, as in `occluded`.
+        self.finite_blocked(rays, blocked)
+    }
+
+    /// Which rays `e` names (of `rays`, each within its reach) something in the
+    /// accelerator blocks, as bits of their index in `rays`: the middle of
+    /// [`Scene::occluded_packet`], for a caller that tested the planes and culled by the
+    /// items' box itself.
+    pub(crate) fn any_entering(
+        &self,
+        rays: &[Ray],
+        e: &Entering,
+        tracing: Tracing,
+        stats: &mut TraversalStats,
+    ) -> u32 {
+        let prims = &self.primitives;
+        let Entering { index, tr, n: left } = e;
+        let left = *left;
+        let mut blocked = 0u32;
         if left > 0 {
             let start = self.moving_start;
             let b = self
@@ -222,7 +285,12 @@ impl Scene {
                 blocked |= 1 << index[j];
             }
         }
-        // Checked only for blocked rays, as in `occluded`.
+        blocked
+    }
+
+    /// `blocked` less the rays of `rays` that are not finite (nothing blocks them, as in
+    /// [`Scene::occluded`], which checks only blocked rays).
+    pub(crate) fn finite_blocked(&self, rays: &[Ray], mut blocked: u32) -> u32 {
         for k in bits(blocked) {
             if !rays[k].is_finite() {
                 blocked &= !(1 << k);

@@ -142,6 +142,9 @@ pub struct Compiled {
     pub brute_force: bool,
     /// The primitives outside the accelerator (planes), tested against every ray.
     pub unbounded: Vec<u32>,
+    /// Each of `unbounded` with its point and normal where it is a plane without a
+    /// transform (the plane kernel tests it), else `None` (tested lane by lane).
+    pub planes: Vec<(u32, Option<(Vec3, Vec3)>)>,
     /// A bounding ball per primitive of `shapes`; `None` for unbounded ones.
     pub balls: Vec<Option<Ball>>,
     /// Per light (the scene's order), per primitive: the reversed cone of shadow rays to
@@ -220,7 +223,7 @@ impl Compiled {
             Vec::new()
         };
         let shapes = placed.iter().map(fast_shape).collect();
-        let unbounded = (0..scene.primitives.len() as u32)
+        let unbounded: Vec<u32> = (0..scene.primitives.len() as u32)
             .filter(|&k| scene.primitives[k as usize].bounds().is_none())
             .collect();
         let balls: Vec<Option<Ball>> = placed.iter().map(ball_of).collect();
@@ -253,9 +256,21 @@ impl Compiled {
                     .collect()
             })
             .collect();
+        let planes = unbounded
+            .iter()
+            .map(|&k| match &scene.primitives[k as usize] {
+                Primitive {
+                    shape: Shape::Plane(p),
+                    transform: None,
+                    ..
+                } => (k, Some((p.point, p.normal))),
+                _ => (k, None),
+            })
+            .collect();
         Compiled {
             shapes,
             placed,
+            planes,
             brute_force,
             unbounded,
             balls,

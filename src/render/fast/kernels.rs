@@ -630,34 +630,104 @@ fn occluded<L: Lanes>(
     blocked
 }
 
-/// The closest hits of a chunk of a large scene: its rays side by side through the
-/// scene's batched query ([`Scene::intersect_packet`]), a coherent packet through the
-/// wide BVH where they allow (primary rays, mirror rays off a flat surface), else a
-/// stream.
+/// The lanes of a chunk as rays, at their times.
+#[inline(always)]
+fn lane_rays<L: Lanes>(o: &V3<L>, d: &V3<L>, time: &[f32; N]) -> [Ray; N] {
+    let ([ox, oy, oz], [dx, dy, dz]) = (o.to_arrays(), d.to_arrays());
+    std::array::from_fn(|i| Ray {
+        origin: Vec3::new(ox[i], oy[i], oz[i]),
+        dir: Vec3::new(dx[i], dy[i], dz[i]),
+        time: time[i],
+    })
+}
+
+/// Which lanes' stretch `(0, reach)` may cross the items' padded box (`Scene::entering`,
+/// in lanes). A lane whose slab test meets a NaN enters: the set is the scalar test's or
+/// larger, and a ray that enters but misses every item finds nothing, as if culled.
+#[inline(always)]
+fn entering_lanes<L: Lanes>(job: &StripJob, o: V3<L>, d: V3<L>, reach: L, m: L::Mask) -> L::Mask {
+    let root = job.scene.root();
+    if root.is_empty() {
+        return L::Mask::from_bits(0);
+    }
+    let one = L::splat(1.0);
+    let inv = V3::new(one / d.x, one / d.y, one / d.z);
+    let ta = (V3::splat(root.min) - o) * inv;
+    let tb = (V3::splat(root.max) - o) * inv;
+    let near = (ta.x.min(tb.x).max(ta.y.min(tb.y)))
+        .max(ta.z.min(tb.z))
+        .max(L::zero());
+    let far = (ta.x.max(tb.x).min(ta.y.max(tb.y)))
+        .min(ta.z.max(tb.z))
+        .min(reach);
+    m.and_not(near.gt(far)) & reach.gt(L::zero())
+}
+
+/// The closest hits of a chunk of a large scene ([`Scene::intersect_packet`], its culling
+/// in lanes): the planes by the plane kernel, each lane's walk bounded by its closest
+/// plane and skipped when it misses the items' box, then the entering rays side by side
+/// through the accelerator (a coherent packet through the wide BVH where they allow,
+/// else a stream) and the scene's rules for what it found.
 #[inline(always)]
 fn closest_in_scene<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats) -> Hits<L> {
-    let mut rays = [Ray::new(Vec3::ZERO, Vec3::ZERO); N];
-    let mut lane = [0usize; N];
-    let mut n = 0;
-    for i in lanes_of(c.valid.bits()) {
-        rays[n] = chunk_ray(c, i);
-        lane[n] = i;
-        n += 1;
+    let scene = job.scene;
+    let inf = L::splat(f32::INFINITY);
+    let rays = lane_rays(&c.o, &c.d, &c.time);
+    let n_valid = c.valid.bits().count_ones() as u64;
+    let mut best: [Option<(u32, ShapeHit)>; N] = [None; N];
+    let mut t = inf;
+    for &(k, plane) in &job.compiled.planes {
+        stats.traversal.primitive_tests += n_valid;
+        match plane {
+            Some((point, normal)) => {
+                let tt = plane_t(c.o, c.d, point, normal, t);
+                let m = tt.lt(t) & c.valid;
+                t = L::select(m, tt, t);
+                let ta = tt.to_array();
+                for i in lanes_of(m.bits()) {
+                    best[i] = Some((k, ShapeHit::at(ta[i])));
+                }
+            }
+            None => {
+                let prim = &scene.primitives[k as usize];
+                let mut ta = t.to_array();
+                for i in lanes_of(c.valid.bits()) {
+                    if let Some(h) = prim.intersect(&rays[i], ta[i]) {
+                        ta[i] = h.t;
+                        best[i] = Some((k, h));
+                    }
+                }
+                t = L::from_array(ta);
+            }
+        }
     }
+    // One ulp past the plane, so that an item wins an exact tie (`intersect_packet`).
+    let ta = t.to_array();
+    let reach = L::from_array(std::array::from_fn(|i| match best[i] {
+        Some(_) => f32::from_bits(ta[i].to_bits() + 1),
+        None => ta[i],
+    }));
+    let enter = entering_lanes(job, c.o, c.d, reach, c.valid);
+    let mut e = crate::scene::Entering::new();
+    let ra = reach.to_array();
+    for i in lanes_of(enter.bits()) {
+        e.push(i, &rays[i], ra[i]);
+    }
+    scene.closest_entering(&rays, &e, Tracing::Auto, &mut best, &mut stats.traversal);
     let mut found = [None; N];
-    job.scene.intersect_packet(
-        &rays[..n],
-        &[f32::INFINITY; N][..n],
-        Tracing::Auto,
-        &mut found[..n],
+    scene.settle(
+        &rays,
+        &[f32::INFINITY; N],
+        &best,
+        &mut found,
         &mut stats.traversal,
     );
     let mut t = [f32::INFINITY; N];
     let mut prim = [u32::MAX; N];
     let mut part = [0u32; N];
     let mut uv = [(0.0, 0.0); N];
-    for (&i, f) in lane.iter().zip(&found).take(n) {
-        if let Some((k, hit)) = *f {
+    for i in lanes_of(c.valid.bits()) {
+        if let Some((k, hit)) = found[i] {
             t[i] = hit.t;
             prim[i] = k;
             part[i] = hit.part;
@@ -670,13 +740,15 @@ fn closest_in_scene<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats
         prim,
         part,
         uv,
-        mask: t.lt(L::splat(f32::INFINITY)) & c.valid,
+        mask: t.lt(inf) & c.valid,
     }
 }
 
-/// Which `active` lanes of a large scene are blocked before `t_max`: the rays side by
-/// side through [`Scene::occluded_packet`] (shadow rays from neighbouring points to one
-/// light go as a packet where they are coherent).
+/// Which `active` lanes of a large scene are blocked before `t_max`
+/// ([`Scene::occluded_packet`], its culling in lanes): the planes by the plane kernel,
+/// then the lanes left that enter the items' box side by side through the accelerator
+/// (shadow rays from neighbouring points to one light go as a packet where they are
+/// coherent).
 #[inline(always)]
 fn occluded_in_scene<L: Lanes>(
     job: &StripJob,
@@ -687,28 +759,37 @@ fn occluded_in_scene<L: Lanes>(
     active: L::Mask,
     stats: &mut RayStats,
 ) -> L::Mask {
+    let scene = job.scene;
+    let inf = L::splat(f32::INFINITY);
+    let rays = lane_rays(&o, &d, time);
     let tm = t_max.to_array();
-    let mut rays = [Ray::new(Vec3::ZERO, Vec3::ZERO); N];
-    let mut ends = [0.0f32; N];
-    let mut lane = [0usize; N];
-    let mut n = 0;
-    for i in lanes_of(active.bits()) {
-        rays[n] = Ray {
-            time: time[i],
-            ..ray_of(&o, &d, i)
+    let mut blocked = L::Mask::from_bits(0);
+    for &(k, plane) in &job.compiled.planes {
+        let still = active.and_not(blocked);
+        // One test a ray until a plane blocks it, as the scalar query counts.
+        stats.traversal.primitive_tests += still.bits().count_ones() as u64;
+        let hit = match plane {
+            Some((point, normal)) => plane_t(o, d, point, normal, t_max).lt(inf),
+            None => {
+                let prim = &scene.primitives[k as usize];
+                let mut bits = 0u32;
+                for i in lanes_of(still.bits()) {
+                    if prim.intersect(&rays[i], tm[i]).is_some() {
+                        bits |= 1 << i;
+                    }
+                }
+                L::Mask::from_bits(bits)
+            }
         };
-        ends[n] = tm[i];
-        lane[n] = i;
-        n += 1;
+        blocked = blocked | (hit & still);
     }
-    let b = job
-        .scene
-        .occluded_packet(&rays[..n], &ends[..n], Tracing::Auto, &mut stats.traversal);
-    let mut bits = 0u32;
-    for (j, &i) in lane.iter().enumerate().take(n) {
-        bits |= (b >> j & 1) << i;
+    let enter = entering_lanes(job, o, d, t_max, active.and_not(blocked));
+    let mut e = crate::scene::Entering::new();
+    for i in lanes_of(enter.bits()) {
+        e.push(i, &rays[i], tm[i]);
     }
-    L::Mask::from_bits(bits)
+    let b = blocked.bits() | scene.any_entering(&rays, &e, Tracing::Auto, &mut stats.traversal);
+    L::Mask::from_bits(scene.finite_blocked(&rays, b))
 }
 
 const _: () = assert!(N == crate::accel::wide::PACKET, "a chunk is one packet");
