@@ -634,11 +634,17 @@ fn occluded<L: Lanes>(
 #[inline(always)]
 fn lane_rays<L: Lanes>(o: &V3<L>, d: &V3<L>, time: &[f32; N]) -> [Ray; N] {
     let ([ox, oy, oz], [dx, dy, dz]) = (o.to_arrays(), d.to_arrays());
-    std::array::from_fn(|i| Ray {
-        origin: Vec3::new(ox[i], oy[i], oz[i]),
-        dir: Vec3::new(dx[i], dy[i], dz[i]),
-        time: time[i],
-    })
+    // A loop, not `array::from_fn`: that is compiled out of line, without the SIMD entry
+    // point's target features.
+    let mut rays = [Ray::new(Vec3::ZERO, Vec3::ZERO); N];
+    for (i, r) in rays.iter_mut().enumerate() {
+        *r = Ray {
+            origin: Vec3::new(ox[i], oy[i], oz[i]),
+            dir: Vec3::new(dx[i], dy[i], dz[i]),
+            time: time[i],
+        };
+    }
+    rays
 }
 
 /// Which lanes' stretch `(0, reach)` may cross the items' padded box (`Scene::entering`,
@@ -702,14 +708,15 @@ fn closest_in_scene<L: Lanes>(job: &StripJob, c: &Chunk<L>, stats: &mut RayStats
         }
     }
     // One ulp past the plane, so that an item wins an exact tie (`intersect_packet`).
-    let ta = t.to_array();
-    let reach = L::from_array(std::array::from_fn(|i| match best[i] {
-        Some(_) => f32::from_bits(ta[i].to_bits() + 1),
-        None => ta[i],
-    }));
+    let mut ra = t.to_array();
+    for (r, b) in ra.iter_mut().zip(&best) {
+        if b.is_some() {
+            *r = f32::from_bits(r.to_bits() + 1);
+        }
+    }
+    let reach = L::from_array(ra);
     let enter = entering_lanes(job, c.o, c.d, reach, c.valid);
     let mut e = crate::scene::Entering::new();
-    let ra = reach.to_array();
     for i in lanes_of(enter.bits()) {
         e.push(i, &rays[i], ra[i]);
     }
