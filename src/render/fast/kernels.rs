@@ -962,6 +962,192 @@ fn scalar_surfaces<L: Lanes>(
     s.tint = V3::from_arrays(&tint);
 }
 
+/// `a × b`, glam's order.
+#[inline(always)]
+fn cross<L: Lanes>(a: V3<L>, b: V3<L>) -> V3<L> {
+    V3::new(
+        a.y * b.z - b.y * a.z,
+        a.z * b.x - b.z * a.x,
+        a.x * b.y - b.x * a.y,
+    )
+}
+
+/// A mesh triangle's corners and vertex attributes, gathered lane by lane.
+struct TriangleLanes {
+    corner: [[[f32; N]; 3]; 3],
+    normal: [[[f32; N]; 3]; 3],
+    uv: [[[f32; N]; 2]; 3],
+    color: [[[f32; N]; 3]; 3],
+    /// Lanes whose mesh has vertex normals, uvs, colours.
+    normals: u32,
+    uvs: u32,
+    colors: u32,
+}
+
+/// Surface data of the lanes in `m` of a large scene, sixteen at a time where the shape
+/// allows: the lanes whose primitive is a mesh triangle in world space (no transform,
+/// placement or pattern space of its own: `mesh::surface_of_triangle`) gather its corners
+/// and vertex attributes one by one, those on a plane without a transform (`Plane::surface`)
+/// its point and normal, and compute in lanes in the scalar code's order of operations;
+/// the other lanes go through [`scalar_surfaces`].
+#[inline(always)]
+fn mesh_surfaces<L: Lanes>(
+    job: &StripJob,
+    c: &Chunk<L>,
+    hits: &Hits<L>,
+    m: L::Mask,
+    s: &mut Surfaces<L>,
+) {
+    use crate::geometry::{Primitive, Shape};
+    let scene = job.scene;
+    let mut g = TriangleLanes {
+        corner: [[[0.0; N]; 3]; 3],
+        normal: [[[0.0; N]; 3]; 3],
+        uv: [[[0.0; N]; 2]; 3],
+        color: [[[0.0; N]; 3]; 3],
+        normals: 0,
+        uvs: 0,
+        colors: 0,
+    };
+    let mut tri = 0u32;
+    let (mut plane_bits, mut plane_point, mut plane_normal) =
+        (0u32, [Vec3::ZERO; N], [Vec3::ZERO; N]);
+    for i in lanes_of(m.bits()) {
+        let k = hits.prim[i] as usize;
+        let t = match scene.primitives.get(k) {
+            Some(Primitive {
+                shape: Shape::MeshTriangle(t),
+                transform: None,
+                ..
+            }) => t,
+            Some(Primitive {
+                shape: Shape::Plane(pl),
+                transform: None,
+                ..
+            }) => {
+                plane_bits |= 1 << i;
+                (plane_point[i], plane_normal[i]) = (pl.point, pl.normal);
+                continue;
+            }
+            _ => continue,
+        };
+        let mesh = &t.mesh;
+        if t.placement.is_some() || mesh.pattern_from_mesh.is_some() {
+            continue;
+        }
+        tri |= 1 << i;
+        let vs = mesh.triangles[t.index as usize].map(|v| v as usize);
+        for (j, &v) in vs.iter().enumerate() {
+            let p = mesh.positions[v];
+            for a in 0..3 {
+                g.corner[j][a][i] = p[a];
+            }
+            if let Some(n) = mesh.normals.get(v) {
+                for a in 0..3 {
+                    g.normal[j][a][i] = n[a];
+                }
+            }
+            if let Some(uv) = mesh.uvs.get(v) {
+                g.uv[j][0][i] = uv.x;
+                g.uv[j][1][i] = uv.y;
+            }
+            if let Some(col) = mesh.colors.get(v) {
+                for a in 0..3 {
+                    g.color[j][a][i] = col[a];
+                }
+            }
+        }
+        g.normals |= (!mesh.normals.is_empty() as u32) << i;
+        g.uvs |= (!mesh.uvs.is_empty() as u32) << i;
+        g.colors |= (!mesh.colors.is_empty() as u32) << i;
+    }
+    let rest = m.bits() & !tri & !plane_bits;
+    if rest != 0 {
+        scalar_surfaces(job, c, hits, L::Mask::from_bits(rest), s);
+    }
+    if plane_bits != 0 {
+        let pm = L::Mask::from_bits(plane_bits);
+        let (point, normal) = (v3_lanes(&plane_point), v3_lanes(&plane_normal));
+        let p = c.o + c.d.scale(hits.t);
+        let p = p - normal.scale((p - point).dot(normal));
+        s.point = V3::select(pm, p, s.point);
+        s.normal = V3::select(pm, normal, s.normal);
+        s.shading_normal = V3::select(pm, normal, s.shading_normal);
+        s.pattern_point = V3::select(pm, p, s.pattern_point);
+        s.shadow_point = V3::select(pm, p, s.shadow_point);
+        s.tint = V3::select(pm, V3::splat(Vec3::ONE), s.tint);
+        for i in lanes_of(plane_bits) {
+            s.uv[i] = glam::Vec2::ZERO;
+        }
+    }
+    if tri == 0 {
+        return;
+    }
+    let tm = L::Mask::from_bits(tri);
+    let (u, v) = (
+        L::from_array(hits.uv.map(|h| h.0)),
+        L::from_array(hits.uv.map(|h| h.1)),
+    );
+    let one = L::splat(1.0);
+    let w = one - u - v;
+    let [c0, c1, c2] = g.corner.map(|a| V3::from_arrays(&a));
+    let (e1, e2) = (c1 - c0, c2 - c0);
+    // From barycentrics, not o + t·d, as the scalar code.
+    let point = c0 + e1.scale(u) + e2.scale(v);
+    let mut normal = cross(e1, e2).normalize();
+    let mut shading = normal;
+    let mut shadow = point;
+    let has_n = L::Mask::from_bits(g.normals);
+    if has_n.any() {
+        let n = g.normal.map(|a| V3::from_arrays(&a));
+        let flip = has_n & normal.dot(n[0] + n[1] + n[2]).lt(L::zero());
+        normal = V3::select(flip, -normal, normal);
+        // `normalize_or(normal)`.
+        let sn = n[0].scale(w) + n[1].scale(u) + n[2].scale(v);
+        let rcp = one / sn.dot(sn).sqrt();
+        let ok = rcp.is_finite() & rcp.gt(L::zero());
+        shading = V3::select(has_n, V3::select(ok, sn.scale(rcp), normal), normal);
+        // Hanika's terminator offset where the ray meets the front.
+        let front = has_n & c.d.dot(normal).lt(L::zero());
+        if front.any() {
+            let b = [w, u, v];
+            let cs = [c0, c1, c2];
+            let mut shift = V3::new(L::zero(), L::zero(), L::zero());
+            for j in 0..3 {
+                let nk = n[j].normalize_or_zero();
+                let below = (point - cs[j]).dot(nk).min(L::zero());
+                shift = shift - nk.scale(below * b[j]);
+            }
+            shadow = V3::select(front, point + shift, point);
+        }
+    }
+    let huv = g.uvs;
+    if huv != 0 {
+        let [a, b, cc] = g.uv.map(|x| [L::from_array(x[0]), L::from_array(x[1])]);
+        let uu = (a[0] * w + b[0] * u + cc[0] * v).to_array();
+        let vv = (a[1] * w + b[1] * u + cc[1] * v).to_array();
+        for i in lanes_of(tri & huv) {
+            s.uv[i] = glam::Vec2::new(uu[i], vv[i]);
+        }
+    }
+    let (ua, va) = (u.to_array(), v.to_array());
+    for i in lanes_of(tri & !huv) {
+        s.uv[i] = glam::Vec2::new(ua[i], va[i]);
+    }
+    let mut tint = V3::splat(Vec3::ONE);
+    if g.colors != 0 {
+        let [a, b, cc] = g.color.map(|x| V3::from_arrays(&x));
+        let mixed = a.scale(w) + b.scale(u) + cc.scale(v);
+        tint = V3::select(L::Mask::from_bits(g.colors), mixed, tint);
+    }
+    s.point = V3::select(tm, point, s.point);
+    s.normal = V3::select(tm, normal, s.normal);
+    s.shading_normal = V3::select(tm, shading, s.shading_normal);
+    s.pattern_point = V3::select(tm, point, s.pattern_point);
+    s.shadow_point = V3::select(tm, shadow, s.shadow_point);
+    s.tint = V3::select(tm, tint, s.tint);
+}
+
 /// `Pattern::color_at` at `p` with normal `n`.
 #[inline(always)]
 fn pattern_color<L: Lanes>(pat: &Pattern, p: V3<L>, n: V3<L>) -> V3<L> {
@@ -1159,7 +1345,7 @@ fn trace_chunk<L: Lanes>(
     if !job.compiled.brute_force {
         // A large scene: every surface lane by lane in one pass, then the materials once
         // per distinct material (a mesh's lanes are mostly as many triangles).
-        scalar_surfaces(job, c, &hits, hits.mask, &mut s);
+        mesh_surfaces(job, c, &hits, hits.mask, &mut s);
         let material = hits.prim.map(|k| {
             scene
                 .primitives
