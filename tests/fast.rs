@@ -613,3 +613,72 @@ fn moving_objects_and_a_moving_camera_match() {
     wavefront_agrees("motion_blur", load("motion_blur.toml"), (64, 36), 4);
     wavefront_agrees("camera_motion", load("camera_motion.toml"), (64, 36), 4);
 }
+
+/// A smooth mesh with vertex normals, uvs and colours on the floor, under a reflective
+/// material so reflected rays meet the floor and the mesh too: the wavefront computes these
+/// surfaces in lanes (corners and attributes gathered, the scalar arithmetic in lanes) and
+/// must agree with the reference. The sphere is coarse so that the shading normals differ
+/// from the facets' and the shadow-terminator offset moves the shadow rays' starts.
+#[test]
+fn mesh_surfaces_in_lanes_match_the_reference() {
+    let (rings, segments) = (9u32, 14u32);
+    let mut mesh = whitted::geometry::Mesh::default();
+    for r in 0..=rings {
+        let theta = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..=segments {
+            let phi = std::f32::consts::TAU * s as f32 / segments as f32;
+            let n = Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            );
+            mesh.positions.push(Vec3::new(0.0, 1.0, 0.0) + n);
+            mesh.normals.push(n);
+            mesh.uvs.push(glam::Vec2::new(
+                s as f32 / segments as f32,
+                r as f32 / rings as f32,
+            ));
+            mesh.colors
+                .push(Color::new(0.5 + 0.5 * n.x, 0.6, 0.5 - 0.4 * n.y));
+        }
+    }
+    let row = segments + 1;
+    for r in 0..rings {
+        for s in 0..segments {
+            let (a, b) = (r * row + s, (r + 1) * row + s);
+            // None with two corners on a pole.
+            if r > 0 {
+                mesh.triangles.push([a, b, a + 1]);
+            }
+            if r + 1 < rings {
+                mesh.triangles.push([a + 1, b, b + 1]);
+            }
+        }
+    }
+    let mut desc = SceneDesc {
+        camera: CameraDesc {
+            position: Vec3::new(0.5, 2.5, -4.5),
+            look_at: Vec3::new(0.0, 0.8, 0.0),
+            up: Vec3::Y,
+            fov_degrees: 45.0,
+        },
+        ..SceneDesc::default()
+    };
+    desc.lights
+        .push(Light::point(Vec3::new(3.0, 5.0, -3.0), Color::ONE));
+    let shiny = desc.add_material(Material {
+        specular: 0.6,
+        shininess: 30.0,
+        reflection: 0.3,
+        ..Material::colored(Color::ONE)
+    });
+    let floor = desc.add_material(Material {
+        reflection: 0.2,
+        ..Material::colored(Color::new(0.6, 0.6, 0.6))
+    });
+    desc.add_object(Plane::new(Vec3::ZERO, Vec3::Y), floor);
+    desc.add_mesh(Arc::new(mesh), Some(shiny));
+    desc.render.max_depth = 3;
+    let (fast, _) = wavefront_agrees("a smooth coloured mesh", desc, (120, 90), 1);
+    assert!(fast.stats.reflected > 0, "no reflected rays");
+}

@@ -991,7 +991,7 @@ struct TriangleLanes {
 /// its point and normal, and compute in lanes in the scalar code's order of operations;
 /// the other lanes go through [`scalar_surfaces`].
 #[inline(always)]
-fn mesh_surfaces<L: Lanes>(
+fn lane_surfaces<L: Lanes>(
     job: &StripJob,
     c: &Chunk<L>,
     hits: &Hits<L>,
@@ -1345,7 +1345,7 @@ fn trace_chunk<L: Lanes>(
     if !job.compiled.brute_force {
         // A large scene: every surface lane by lane in one pass, then the materials once
         // per distinct material (a mesh's lanes are mostly as many triangles).
-        mesh_surfaces(job, c, &hits, hits.mask, &mut s);
+        lane_surfaces(job, c, &hits, hits.mask, &mut s);
         let material = hits.prim.map(|k| {
             scene
                 .primitives
