@@ -317,18 +317,18 @@ impl Placements {
         ))
     }
 
-    /// Each animated object's placement in `frame`.
-    pub fn frame(&self, frame: u32) -> impl Iterator<Item = (u32, FramePlacement)> + '_ {
+    /// Each animated object's placement in `frame`; `None` where it is singular (only
+    /// without motion blur: a keyed placement is checked at each ray's time).
+    pub fn frame(&self, frame: u32) -> impl Iterator<Item = (u32, Option<FramePlacement>)> + '_ {
         let mid = 0.5 * (self.shutter[0] + self.shutter[1]);
         self.by_object.iter().map(move |(k, tracks)| {
             let p = if self.blur {
-                FramePlacement::Keyed {
+                Some(FramePlacement::Keyed {
                     tracks: tracks.clone(),
                     origin: frame as f32 - mid,
-                }
+                })
             } else {
-                // Singular frames are refused before rendering (`Sequence::check`).
-                FramePlacement::Fixed(placement(tracks, frame as f32).unwrap_or(Affine3A::ZERO))
+                placement(tracks, frame as f32).map(FramePlacement::Fixed)
             };
             (*k, p)
         })
@@ -526,15 +526,14 @@ impl Sequence {
     /// The scene of `frame`.
     pub fn scene(&mut self, frame: u32) -> Result<&Scene, FrameError> {
         let camera = self.camera(frame)?;
-        let build =
-            |d: SceneDesc| Scene::build(d).map_err(|source| FrameError::Build { frame, source });
+        let failed = |source| FrameError::Build { frame, source };
         let Some(placements) = &self.placements else {
             self.builds += 1;
             let d = self
                 .animation
                 .objects_at(&self.desc, frame)
                 .ok_or(FrameError::Singular { frame })?;
-            let scene = self.current.insert(build(d)?);
+            let scene = self.current.insert(Scene::build(d).map_err(failed)?);
             scene.camera = camera;
             return Ok(scene);
         };
@@ -542,18 +541,16 @@ impl Sequence {
             self.builds += 1;
             let mut d = self.desc.clone();
             d.animation = None;
-            self.shared = Some(if self.animation.moves_objects() {
+            let built = if self.animation.moves_objects() {
                 Scene::build_animated(d, placements)
-                    .map_err(|source| FrameError::Build { frame, source })?
             } else {
-                build(d)?
-            });
+                Scene::build(d)
+            };
+            self.shared = Some(built.map_err(failed)?);
         }
         let scene = self.shared.as_mut().expect("built above");
         for (object, p) in placements.frame(frame) {
-            if matches!(p, FramePlacement::Fixed(a) if a.matrix3.determinant() == 0.0) {
-                return Err(FrameError::Singular { frame });
-            }
+            let p = p.ok_or(FrameError::Singular { frame })?;
             scene.place_frame(object, &p, self.desc.optics.shutter);
         }
         scene.camera = camera;

@@ -543,8 +543,6 @@ pub struct Scene {
     /// Per primitive: where an opaque surface may come within [`COINCIDENT`] of it, if it
     /// is transparent (`coincidence_table`); only hits there pay the rule's second query.
     near_opaque: Vec<Near>,
-    /// Whether any entry of `near_opaque` is not [`Near::Never`].
-    has_near_opaque: bool,
     spawn_scale: f32,
 }
 
@@ -636,7 +634,6 @@ impl Scene {
         let absorption = absorption_table(&bounded, &materials, object_names.len());
         let margin = 2.0 * COINCIDENT * spawn_scale;
         let near_opaque = coincidence_table(&bounded, &bounds, &materials, margin);
-        let has_near_opaque = near_opaque.iter().any(|n| !matches!(n, Near::Never));
         let dims = Dims {
             lens: camera.has_lens(),
             time: camera.is_moving()
@@ -668,7 +665,6 @@ impl Scene {
             bounds: all,
             root: if all.is_empty() { all } else { all.padded() },
             near_opaque,
-            has_near_opaque,
             spawn_scale,
         })
     }
@@ -807,12 +803,6 @@ impl Scene {
     #[inline]
     pub(crate) fn near_opaque(&self, i: u32) -> bool {
         !matches!(self.near_opaque.get(i as usize), None | Some(Near::Never))
-    }
-
-    /// Whether the rule for coincident surfaces looks beside a hit on any primitive.
-    #[inline]
-    pub(crate) fn has_near_opaque(&self) -> bool {
-        self.has_near_opaque
     }
 
     /// Whether a hit on primitive `i` at `p` may have an opaque surface within

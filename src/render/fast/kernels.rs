@@ -15,7 +15,7 @@
 use super::compiled::{Columns, Compiled, Cone, FastShape, Placement};
 use super::{CameraFrame, N, View};
 use crate::accel::wide::Tracing;
-use crate::geometry::ShapeHit;
+use crate::geometry::{Primitive, Shape, ShapeHit};
 use crate::math::{Color, Ray, Rng, Vec3};
 use crate::render::integrator::{fresnel, ray_hash, transmittance};
 use crate::render::splat::Splats;
@@ -528,9 +528,6 @@ fn closest<L: Lanes>(
 #[inline(always)]
 fn coincident<L: Lanes>(job: &StripJob, c: &Chunk<L>, hits: &mut Hits<L>, stats: &mut RayStats) {
     let scene = job.scene;
-    if !scene.has_near_opaque() {
-        return;
-    }
     let mut t = hits.t.to_array();
     let mut moved = false;
     for i in lanes_of(hits.mask.bits()) {
@@ -998,7 +995,6 @@ fn lane_surfaces<L: Lanes>(
     m: L::Mask,
     s: &mut Surfaces<L>,
 ) {
-    use crate::geometry::{Primitive, Shape};
     let scene = job.scene;
     let mut g = TriangleLanes {
         corner: [[[0.0; N]; 3]; 3],
